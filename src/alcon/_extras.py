@@ -1,0 +1,19 @@
+"""Optional dependencies: importing a missing extra fails with an install hint."""
+
+from __future__ import annotations
+
+import importlib
+from types import ModuleType
+
+from alcon.errors import AlconError
+
+
+def require(module: str, extra: str) -> ModuleType:
+    """Import ``module`` or raise an :class:`AlconError` telling which extra to install."""
+    try:
+        return importlib.import_module(module)
+    except ImportError as err:
+        raise AlconError(
+            f"this feature needs the optional dependency '{module}' ({err}); "
+            f"install it with: pip install 'alcon[{extra}]'"
+        ) from None
