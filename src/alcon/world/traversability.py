@@ -1,0 +1,50 @@
+"""Where the robot's centre may be: clearance from obstacles (SPEC §2).
+
+The robot is a disc of radius 0.18 m. A cell is traversable when it is free and the distance
+from its centre to the centre of every blocking cell is at least the radius: the costmap_2d
+"inscribed radius" convention used by the shared maps (data README §1.6). On the ground truth,
+unknown cells block. On an internal map [ours] only known obstacles block: unknown space would
+otherwise keep every frontier (a free cell touching unknown) out of reach.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy import ndimage
+
+from alcon.world.grid import FREE, OCCUPIED, Grid
+
+ROBOT_RADIUS_M: float = 0.18
+
+EIGHT_CONNECTED = np.ones((3, 3), dtype=bool)
+
+
+def clearance_m(blocking: NDArray[np.bool_], resolution_m: float) -> NDArray[np.float64]:
+    """Distance (m) from each cell centre to the nearest blocking cell centre."""
+    if not blocking.any():
+        return np.full(blocking.shape, np.inf)
+    return ndimage.distance_transform_edt(~blocking) * resolution_m
+
+
+def traversable_mask(
+    grid: Grid, radius_m: float = ROBOT_RADIUS_M, unknown_blocks: bool = True
+) -> NDArray[np.bool_]:
+    """Free cells with at least ``radius_m`` clearance from blocking cells.
+
+    ``unknown_blocks=True`` is the ground-truth rule; ``False`` is the optimistic internal-map rule.
+    """
+    free = grid.cells == FREE
+    blocking = ~free if unknown_blocks else grid.cells == OCCUPIED
+    # A small epsilon keeps 0.18 m at 0.1 m cells equal to "2 cells", whatever the rounding.
+    return free & (clearance_m(blocking, grid.resolution_m) >= radius_m - 1e-9)
+
+
+def main_component(mask: NDArray[np.bool_]) -> NDArray[np.bool_]:
+    """The largest 8-connected component of ``mask`` (all False when ``mask`` is empty)."""
+    labels, n = ndimage.label(mask, structure=EIGHT_CONNECTED)
+    if n == 0:
+        return np.zeros_like(mask, dtype=bool)
+    counts = np.bincount(labels.ravel())
+    counts[0] = 0
+    return labels == int(np.argmax(counts))
