@@ -15,8 +15,8 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
-# Half of the 8 neighbour offsets; the graph is undirected, so the other half is implied.
-_OFFSETS = ((0, 1, 1.0), (1, 0, 1.0), (1, 1, math.sqrt(2.0)), (1, -1, math.sqrt(2.0)))
+_OFFSETS = ((-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1))
+_STEP_CELLS = np.array([math.hypot(dr, dc) for dr, dc in _OFFSETS])
 
 
 @dataclass(frozen=True, eq=False)
@@ -30,30 +30,26 @@ class GridGraph:
     cells: NDArray[np.int64]
     """``(n, 2)`` cell of each node."""
     matrix: csr_matrix
-    """Upper-triangular adjacency in metres (used as undirected)."""
+    """Symmetric adjacency in metres, one row per node."""
 
     @classmethod
     def build(cls, mask: NDArray[np.bool_], resolution_m: float) -> GridGraph:
+        """Build the CSR graph directly, row by row, so no sort or symmetrisation is needed."""
         mask = np.ascontiguousarray(mask, dtype=bool)
         rows_n, cols_n = mask.shape
-        node_of = np.full(mask.shape, -1, dtype=np.int64)
-        cells = np.argwhere(mask)
-        node_of[cells[:, 0], cells[:, 1]] = np.arange(len(cells))
-        heads, tails, weights = [], [], []
-        for dr, dc, w in _OFFSETS:
-            r0, r1 = 0, rows_n - dr
-            c0, c1 = max(0, -dc), cols_n - max(0, dc)
-            a = node_of[r0:r1, c0:c1]
-            b = node_of[r0 + dr : r1 + dr, c0 + dc : c1 + dc]
-            both = (a >= 0) & (b >= 0)
-            heads.append(a[both])
-            tails.append(b[both])
-            weights.append(np.full(int(both.sum()), w * resolution_m))
-        n = len(cells)
-        matrix = csr_matrix(
-            (np.concatenate(weights), (np.concatenate(heads), np.concatenate(tails))), shape=(n, n)
-        )
-        return cls(mask, node_of, cells, matrix)
+        n = int(mask.sum())
+        padded = np.full((rows_n + 2, cols_n + 2), -1, dtype=np.int32)
+        padded[1:-1, 1:-1][mask] = np.arange(n, dtype=np.int32)
+        neighbours = np.empty((n, len(_OFFSETS)), dtype=np.int32)
+        for k, (dr, dc) in enumerate(_OFFSETS):
+            neighbours[:, k] = padded[1 + dr : rows_n + 1 + dr, 1 + dc : cols_n + 1 + dc][mask]
+        valid = neighbours >= 0
+        indptr = np.zeros(n + 1, dtype=np.int32)
+        np.cumsum(valid.sum(axis=1), out=indptr[1:])
+        weights = np.broadcast_to(_STEP_CELLS * resolution_m, neighbours.shape)[valid]
+        matrix = csr_matrix((weights, neighbours[valid], indptr), shape=(n, n))
+        node_of = padded[1:-1, 1:-1].astype(np.int64)
+        return cls(mask, node_of, np.argwhere(mask), matrix)
 
     def field(self, sources: ArrayLike, limit_m: float = np.inf) -> GeodesicField:
         """Distances from the nearest of ``sources`` (``(k, 2)`` cells on the mask)."""
@@ -64,7 +60,7 @@ class GridGraph:
         if len(nodes) == 0 or self.matrix.shape[0] == 0:
             return GeodesicField(self, dist, np.full(len(self.cells), -9999, np.int64))
         d, pred, _ = dijkstra(
-            self.matrix, directed=False, indices=nodes, min_only=True,
+            self.matrix, directed=True, indices=nodes, min_only=True,
             return_predecessors=True, limit=limit_m,
         )
         dist[self.cells[:, 0], self.cells[:, 1]] = d
