@@ -1,0 +1,134 @@
+"""Object and room detection (SPEC §3).
+
+An object is a candidate when any of its cells is visible. It is then detected with a
+probability that falls with distance relative to its size [ours]: the detection range is
+``range_per_size_m`` times the box diagonal, clipped to ``[min_range_m, sensor range]``, and the
+probability drops smoothly past it. Large objects and rooms are seen from afar, small ones only
+close, as in the paper's kitchen/coffee-maker example. A room's type is detected once a share of
+its free cells has been observed, at the centroid of what has been seen of it. The target
+instance itself is recognised by the success rule, not by this model.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from alcon.world.workspace import Workspace
+
+
+@dataclass(frozen=True)
+class DetectionConfig:
+    """Detection model parameters [ours]."""
+
+    p_max: float = 0.95
+    """Detection probability of an object well inside its range (the rest are missed detections)."""
+    range_per_size_m: float = 3.0
+    """Detection range per metre of box diagonal."""
+    min_range_m: float = 0.8
+    """Every visible object is detectable at least this close."""
+    falloff_m: float = 0.3
+    """Width of the logistic fall-off past the range."""
+    room_share: float = 0.3
+    """Share of a room's free cells that must be observed before its type is detected."""
+    room_min_cells: int = 20
+    """A room cue also needs at least this many observed cells (0.2 m² at 0.1 m)."""
+    max_range_m: float = 3.2
+    """The sensor range."""
+
+
+@dataclass
+class Detection:
+    """A detected object or room cue, in the map frame."""
+
+    label: str
+    """Object label or room type."""
+    center_xy: tuple[float, float]
+    """Object centre, or the centroid of the room's observed cells (m)."""
+    size_xy: tuple[float, float]
+    """Object box size (m); a room's observed extent."""
+    kind: str
+    """``"object"`` or ``"room"``."""
+    source_id: int
+    """Object id or room id in the workspace."""
+    first_seen: int
+    """Decision index at which it was first detected."""
+
+
+@dataclass
+class Detector:
+    """Accumulates detections over an episode."""
+
+    workspace: Workspace
+    config: DetectionConfig = DetectionConfig()
+    objects: dict[int, Detection] = field(default_factory=dict)
+    rooms: dict[int, Detection] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        ws = self.workspace
+        self._object_id = ws.object_id_map()
+        diag = np.array([math.hypot(*o.size_xy) for o in ws.objects])
+        c = self.config
+        self._range_m = np.clip(c.range_per_size_m * diag, c.min_range_m, c.max_range_m)
+        if ws.room_ids is not None and ws.rooms:
+            free = ws.grid.free
+            self._room_total = np.bincount(ws.room_ids[free].ravel(), minlength=len(ws.rooms) + 1)
+            self._room_seen = np.zeros_like(self._room_total)
+            self._room_sum = np.zeros((len(ws.rooms) + 1, 2))
+            self._room_seen_mask = np.zeros(ws.grid.shape, dtype=bool)
+        else:
+            self._room_total = None
+
+    def detection_probability(self, object_ids: NDArray[np.int64], distance_m: NDArray[np.float64]) -> NDArray[np.float64]:
+        c = self.config
+        return c.p_max / (1.0 + np.exp((distance_m - self._range_m[object_ids]) / c.falloff_m))
+
+    def update(
+        self, visible: NDArray[np.int64], robot_xy: NDArray[np.float64], decision: int, rng: np.random.Generator
+    ) -> None:
+        """Detect objects and rooms from one view (``visible`` cells, robot at ``robot_xy``)."""
+        ws = self.workspace
+        ids = np.unique(self._object_id[visible[:, 0], visible[:, 1]])
+        ids = np.array([i for i in ids if i >= 0 and int(i) not in self.objects], dtype=np.int64)
+        if len(ids):
+            dist = np.array([ws.objects[i].distance_m(robot_xy) for i in ids])
+            hit = rng.random(len(ids)) < self.detection_probability(ids, dist)
+            for i in ids[hit]:
+                o = ws.objects[int(i)]
+                self.objects[int(i)] = Detection(o.label, o.center_xy, o.size_xy, "object", o.id, decision)
+        if self._room_total is not None:
+            self._update_rooms(visible, decision)
+
+    def _update_rooms(self, visible: NDArray[np.int64], decision: int) -> None:
+        ws = self.workspace
+        assert ws.room_ids is not None
+        fresh = visible[~self._room_seen_mask[visible[:, 0], visible[:, 1]]]
+        fresh = fresh[ws.grid.free[fresh[:, 0], fresh[:, 1]]]
+        if len(fresh) == 0:
+            return
+        self._room_seen_mask[fresh[:, 0], fresh[:, 1]] = True
+        rid = ws.room_ids[fresh[:, 0], fresh[:, 1]].astype(np.int64)
+        xy = ws.grid.cell_to_world(fresh)
+        n_rooms = len(ws.rooms) + 1
+        self._room_seen += np.bincount(rid, minlength=n_rooms)
+        self._room_sum[:, 0] += np.bincount(rid, weights=xy[:, 0], minlength=n_rooms)
+        self._room_sum[:, 1] += np.bincount(rid, weights=xy[:, 1], minlength=n_rooms)
+        c = self.config
+        for r in np.unique(rid):
+            if r == 0 or ws.rooms[r - 1].type == "unknown":
+                continue
+            seen = self._room_seen[r]
+            if seen < c.room_min_cells or seen < c.room_share * self._room_total[r]:
+                continue
+            centre = (float(self._room_sum[r, 0] / seen), float(self._room_sum[r, 1] / seen))
+            side = math.sqrt(seen) * ws.grid.resolution_m
+            prev = self.rooms.get(int(r))
+            first = prev.first_seen if prev else decision
+            self.rooms[int(r)] = Detection(ws.rooms[r - 1].type, centre, (side, side), "room", int(r), first)
+
+    @property
+    def all(self) -> list[Detection]:
+        return [*self.objects.values(), *self.rooms.values()]

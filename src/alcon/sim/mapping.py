@@ -1,0 +1,52 @@
+"""The internal map the robot builds from scratch during an episode (SPEC §3, mapping).
+
+Every observation writes the true value of each visible cell. There is no pose noise here: the
+ALC error lives in the prior map. Ground-truth unknown cells (outside the building, or never seen
+by the SLAM run that made a real map) are opaque and are written as occupied [ours], since the
+robot can neither see nor drive through them.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from alcon.world.grid import OCCUPIED, UNKNOWN, Grid
+
+
+class InternalMap:
+    """A trinary grid the same shape and frame as the ground truth, initially unknown."""
+
+    def __init__(self, truth: Grid):
+        observed_value = truth.cells.copy()
+        observed_value[observed_value == UNKNOWN] = OCCUPIED
+        self._observed_value = observed_value
+        self.grid = Grid(np.full(truth.shape, UNKNOWN, dtype=np.uint8), truth.frame)
+        self._bbox = [truth.shape[0], -1, truth.shape[1], -1]  # r0, r1 (incl), c0, c1 (incl)
+
+    def integrate(self, cells: NDArray[np.int64]) -> NDArray[np.int64]:
+        """Write the visible ``cells``; return those that were unknown before."""
+        if len(cells) == 0:
+            return cells
+        rows, cols = cells[:, 0], cells[:, 1]
+        new = self.grid.cells[rows, cols] == UNKNOWN
+        self.grid.cells[rows, cols] = self._observed_value[rows, cols]
+        b = self._bbox
+        b[0], b[1] = min(b[0], int(rows.min())), max(b[1], int(rows.max()))
+        b[2], b[3] = min(b[2], int(cols.min())), max(b[3], int(cols.max()))
+        return cells[new]
+
+    def known_window(self, margin: int = 2) -> tuple[slice, slice]:
+        """Row and column slices of the known area's bounding box plus ``margin`` cells."""
+        r0, r1, c0, c1 = self._bbox
+        if r1 < 0:
+            return slice(0, 0), slice(0, 0)
+        rows, cols = self.grid.shape
+        return (
+            slice(max(0, r0 - margin), min(rows, r1 + margin + 1)),
+            slice(max(0, c0 - margin), min(cols, c1 + margin + 1)),
+        )
+
+    @property
+    def known(self) -> NDArray[np.bool_]:
+        return self.grid.cells != UNKNOWN
