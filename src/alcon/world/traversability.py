@@ -27,17 +27,26 @@ def clearance_m(blocking: NDArray[np.bool_], resolution_m: float) -> NDArray[np.
     return ndimage.distance_transform_edt(~blocking) * resolution_m
 
 
+def robot_footprint(radius_m: float, resolution_m: float) -> NDArray[np.bool_]:
+    """Cell offsets closer than ``radius_m`` to the centre: a blocking cell there removes the centre."""
+    reach = int(np.ceil(radius_m / resolution_m))
+    dr, dc = np.mgrid[-reach : reach + 1, -reach : reach + 1]
+    return np.hypot(dr, dc) * resolution_m < radius_m - 1e-9
+
+
 def traversable_mask(
     grid: Grid, radius_m: float = ROBOT_RADIUS_M, unknown_blocks: bool = True
 ) -> NDArray[np.bool_]:
     """Free cells with at least ``radius_m`` clearance from blocking cells.
 
     ``unknown_blocks=True`` is the ground-truth rule; ``False`` is the optimistic internal-map rule.
+    A dilation by the robot footprint gives exactly the cells with clearance < radius, and is
+    several times faster than a distance transform on the per-decision hot path.
     """
     free = grid.cells == FREE
     blocking = ~free if unknown_blocks else grid.cells == OCCUPIED
-    # A small epsilon keeps 0.18 m at 0.1 m cells equal to "2 cells", whatever the rounding.
-    return free & (clearance_m(blocking, grid.resolution_m) >= radius_m - 1e-9)
+    near = ndimage.binary_dilation(blocking, structure=robot_footprint(radius_m, grid.resolution_m))
+    return free & ~near
 
 
 def main_component(mask: NDArray[np.bool_]) -> NDArray[np.bool_]:

@@ -1,0 +1,116 @@
+"""The geometry a planner needs at one decision, computed once and shared (SPEC §6).
+
+Everything is computed inside the known window of the internal map: the optimistic traversable
+mask, one single-source geodesic field from the robot, and the frontier clusters. Cells given to
+and returned from this object are in the full grid's index frame.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from alcon.planning.frontiers import MIN_FRONTIER_SIZE_M, FrontierCluster, find_frontiers
+from alcon.sim.observation import Observation
+from alcon.world.geodesic import GeodesicField, GridGraph
+from alcon.world.grid import UNKNOWN, Grid
+from alcon.world.traversability import ROBOT_RADIUS_M, traversable_mask
+
+BLACKLIST_RADIUS_CELLS: float = 2.0
+"""A frontier cluster within this many cells of an earlier subgoal is skipped (explore_lite)."""
+
+
+@dataclass(frozen=True)
+class Subgoal:
+    """A planner's answer: where to go, and what to look at on arrival."""
+
+    cell: tuple[int, int]
+    """Target cell (full-grid index)."""
+    look_at_xy: tuple[float, float] | None = None
+    """Point to face on arrival; None faces the subgoal's unknown side."""
+
+
+class Decision:
+    """Frontiers, geodesic field and paths for one observation."""
+
+    def __init__(
+        self,
+        obs: Observation,
+        blacklist: ArrayLike = (),
+        radius_m: float = ROBOT_RADIUS_M,
+        min_frontier_size_m: float = MIN_FRONTIER_SIZE_M,
+    ):
+        self.obs = obs
+        rows, cols = obs.window
+        self.offset = np.array([rows.start, cols.start], dtype=np.int64)
+        self.cells = obs.internal.cells[rows, cols]
+        self.resolution_m = obs.internal.resolution_m
+        local = Grid(self.cells, obs.internal.frame)
+        self.traversable = traversable_mask(local, radius_m, unknown_blocks=False)
+        robot = self.to_local(obs.cell)
+        self.traversable[robot[0], robot[1]] = True  # the robot stands where it stands
+        self.graph = GridGraph.build(self.traversable, self.resolution_m)
+        self.field: GeodesicField = self.graph.field(robot[None, :])
+        self._blacklist = np.asarray(blacklist, dtype=np.int64).reshape(-1, 2)
+        self._min_frontier_size_m = min_frontier_size_m
+
+    def to_local(self, cell: ArrayLike) -> NDArray[np.int64]:
+        return np.asarray(cell, dtype=np.int64) - self.offset
+
+    def to_global(self, cell: ArrayLike) -> NDArray[np.int64]:
+        return np.asarray(cell, dtype=np.int64) + self.offset
+
+    @cached_property
+    def frontiers(self) -> list[FrontierCluster]:
+        """Reachable frontier clusters away from earlier subgoals, in full-grid cells."""
+        found = find_frontiers(self.cells, self.traversable, self.field.distance_m, self.resolution_m, self._min_frontier_size_m)
+        out = []
+        for f in found:
+            cells = f.cells + self.offset
+            if len(self._blacklist):
+                d2 = ((cells[:, None, :] - self._blacklist[None, :, :]) ** 2).sum(-1)
+                if (d2 <= BLACKLIST_RADIUS_CELLS**2).any():
+                    continue
+            out.append(FrontierCluster(cells, f.centroid + self.offset, f.size_m, f.goal + self.offset, f.distance_m))
+        return out
+
+    def distance_m(self, cells: ArrayLike) -> NDArray[np.float64]:
+        """Geodesic distance from the robot to full-grid ``cells`` (inf when unreachable or outside)."""
+        return self.field.at(self.to_local(cells))
+
+    def path_to(self, cell: ArrayLike) -> NDArray[np.int64]:
+        """Shortest path (full-grid cells) from the robot to ``cell``; empty if unreachable."""
+        local = self.to_local(cell)
+        if not (0 <= local[0] < self.cells.shape[0] and 0 <= local[1] < self.cells.shape[1]):
+            return np.zeros((0, 2), np.int64)
+        return self.to_global(self.field.path_from_source(local))
+
+    def reachable_cells(self) -> NDArray[np.int64]:
+        """All full-grid cells reachable from the robot."""
+        return self.to_global(np.argwhere(np.isfinite(self.field.distance_m)))
+
+    def nearest_reachable(self, world_xy: ArrayLike) -> NDArray[np.int64] | None:
+        """The reachable cell nearest (Euclidean) to a world point."""
+        reach = np.argwhere(np.isfinite(self.field.distance_m))
+        if len(reach) == 0:
+            return None
+        target = self.to_local(self.obs.internal.world_to_cell(np.asarray(world_xy)))
+        k = int(np.argmin(((reach - target) ** 2).sum(axis=1)))
+        return self.to_global(reach[k])
+
+    def unknown_side_yaw(self, cell: ArrayLike, radius_m: float = 2.0) -> float | None:
+        """Heading from ``cell`` toward the mean of nearby unknown cells (None if none)."""
+        local = self.to_local(cell)
+        reach = int(radius_m / self.resolution_m)
+        r0, c0 = max(0, local[0] - reach), max(0, local[1] - reach)
+        patch = self.cells[r0 : local[0] + reach + 1, c0 : local[1] + reach + 1] == UNKNOWN
+        if not patch.any():
+            return None
+        mean = np.argwhere(patch).mean(axis=0) + (r0, c0) - local
+        if not mean.any():
+            return None
+        return math.atan2(mean[0], mean[1])

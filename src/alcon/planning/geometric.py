@@ -1,0 +1,88 @@
+"""Planners that use geometry alone: ``rf``, ``nf`` and ``oracle`` (SPEC §7)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from alcon.planning.base import Planner
+from alcon.planning.decision import Decision, Subgoal
+from alcon.sim.episodes import EpisodeSpec
+from alcon.sim.observation import Observation
+
+
+def _subgoal(cell: np.ndarray) -> Subgoal:
+    return Subgoal((int(cell[0]), int(cell[1])))
+
+
+class RandomFrontier(Planner):
+    """[paper] A uniformly random reachable frontier cluster; its cell nearest the centroid."""
+
+    name = "rf"
+    goes_to_detected_targets = False
+
+    def choose(self, decision: Decision) -> Subgoal | None:
+        frontiers = decision.frontiers
+        if not frontiers:
+            return None
+        return _subgoal(frontiers[int(self.rng.integers(len(frontiers)))].goal)
+
+
+@dataclass(frozen=True)
+class NearestFrontierConfig:
+    """explore_lite's frontier cost weights."""
+
+    potential_scale: float = 3.0
+    """Weight of the geodesic distance (explore_lite default)."""
+    gain_scale: float = 1.0
+    """Weight of the frontier size (explore_lite default)."""
+
+
+class NearestFrontier(Planner):
+    """[ours] explore_lite: the cluster minimising ``potential·geodesic_m − gain·size_m``."""
+
+    name = "nf"
+
+    def __init__(self, config: NearestFrontierConfig = NearestFrontierConfig()):
+        self.config = config
+
+    def choose(self, decision: Decision) -> Subgoal | None:
+        frontiers = decision.frontiers
+        if not frontiers:
+            return None
+        c = self.config
+        cost = [c.potential_scale * f.distance_m - c.gain_scale * f.size_m for f in frontiers]
+        return _subgoal(frontiers[int(np.argmin(cost))].goal)
+
+
+class Oracle(Planner):
+    """[ours] Told the true PVP (K = 0): goes there once reachable, else explores toward it.
+
+    The frontier cost is the geodesic distance to the frontier plus the straight-line distance
+    from the frontier to the nearest true PVP.
+    """
+
+    name = "oracle"
+
+    def reset(self, obs: Observation, rng: np.random.Generator, truth: EpisodeSpec | None = None) -> None:
+        super().reset(obs, rng, truth)
+        if truth is None:
+            raise ValueError("the oracle needs the episode's truth")
+        self._pvps = np.array([t.pvp_cell for t in truth.targets], dtype=np.int64)
+        self._target_xy = [t.target_xy for t in truth.targets]
+
+    def choose(self, decision: Decision) -> Subgoal | None:
+        dist = decision.distance_m(self._pvps)
+        if np.isfinite(dist).any():
+            k = int(np.argmin(dist))
+            return Subgoal((int(self._pvps[k, 0]), int(self._pvps[k, 1])), self._target_xy[k])
+        frontiers = decision.frontiers
+        if not frontiers:
+            return None
+        res = decision.resolution_m
+        cost = []
+        for f in frontiers:
+            straight = np.sqrt(((self._pvps - f.goal) ** 2).sum(axis=1)).min() * res
+            cost.append(f.distance_m + straight)
+        return _subgoal(frontiers[int(np.argmin(cost))].goal)

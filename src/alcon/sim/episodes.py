@@ -1,0 +1,178 @@
+"""LD-ALC episodes: target, PVP, start, K and the drifted prior (SPEC §4).
+
+An episode is fully determined by its :class:`EpisodeSpec`, which is sampled from a scene and a
+``numpy.random.Generator``; every planner runs the same spec.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from alcon.errors import AlconError
+from alcon.sim.prior import Drift, Prior
+from alcon.sim.scene import Scene
+
+
+@dataclass(frozen=True)
+class EpisodeConfig:
+    """The episode protocol; defaults from SPEC §4."""
+
+    k_min_m: float = 0.5
+    """Lower bound of K ~ U[k_min, k_max] (paper)."""
+    k_max_m: float = 6.0
+    """Upper bound of K (paper)."""
+    min_start_distance_m: float = 4.0
+    """Minimum geodesic distance from the start to the success region."""
+    max_start_distance_m: float = 30.0
+    """Maximum geodesic distance from the start to the success region."""
+    prior_rotation_deg: float = 3.0
+    """The prior map is rotated by U[-this, this] about the PVP."""
+    prior_failure_rate: float = 0.0
+    """Probability that a candidate's prior fails catastrophically (SPEC §4.7)."""
+    n_targets: int = 1
+    """Number of candidate PVPs; reaching any is success (SPEC §4.8)."""
+    rf_decisions: int = 5
+    """S: the first S decisions use RF for every method (paper)."""
+    max_decisions: int = 60
+    """Decision budget."""
+    max_path_m: float = 150.0
+    """Path budget (m)."""
+    observe_every_m: float = 0.25
+    """Distance between observations along a path (habitat's forward step)."""
+    scan_views: int = 9
+    """Views of the 360 degree scan at the start."""
+
+    def __post_init__(self) -> None:
+        for name in ("k_min_m", "k_max_m"):
+            value = getattr(self, name)
+            if not math.isfinite(value) or value < 0:
+                raise AlconError(f"{name.removesuffix('_m').replace('_', '-')} must be a finite K >= 0, got {value}")
+        if self.k_min_m > self.k_max_m:
+            raise AlconError(f"k-min ({self.k_min_m}) must not exceed k-max ({self.k_max_m})")
+        if not 0.0 <= self.prior_failure_rate <= 1.0:
+            raise AlconError(f"prior-failure-rate must be in [0, 1], got {self.prior_failure_rate}")
+        if self.n_targets < 1:
+            raise AlconError(f"targets must be >= 1, got {self.n_targets}")
+
+    @property
+    def budget(self) -> dict[str, float]:
+        return {"decisions": self.max_decisions, "path_m": self.max_path_m}
+
+
+@dataclass(frozen=True)
+class TargetSpec:
+    """One candidate PVP and its prediction."""
+
+    object_id: int
+    """The target object instance."""
+    label: str
+    """Its label (the ON goal)."""
+    target_xy: tuple[float, float]
+    """Centre of the target object (m)."""
+    pvp_cell: tuple[int, int]
+    """True previously visited viewpoint."""
+    pvp_xy: tuple[float, float]
+    """Its world position (m)."""
+    k_m: float
+    """Prior uncertainty radius."""
+    pred_xy: tuple[float, float]
+    """Predicted PVP from the prior map (m)."""
+    rotation_rad: float
+    """Rotation of this candidate's prior about its PVP."""
+    prior_failed: bool
+    """Whether the prediction came from a catastrophic prior failure."""
+
+
+@dataclass(frozen=True)
+class EpisodeSpec:
+    """Everything needed to replay an episode."""
+
+    episode: int
+    """Episode index within the benchmark."""
+    seed: int
+    """Seed of the episode's RNG streams."""
+    workspace: str
+    """Workspace name (map YAML path or ``procedural:<seed>``)."""
+    start_cell: tuple[int, int]
+    """Start cell."""
+    start_xy: tuple[float, float]
+    """Start position (m)."""
+    start_yaw: float
+    """Start heading (rad)."""
+    targets: tuple[TargetSpec, ...]
+    """Candidate PVPs."""
+    shortest_m: float
+    """l: geodesic distance from the start to the nearest success region."""
+
+    @property
+    def object_ids(self) -> list[int]:
+        return [t.object_id for t in self.targets]
+
+    def prior(self, scene: Scene) -> Prior:
+        t0 = self.targets[0]
+        drift = Drift(t0.pvp_xy, (t0.pred_xy[0] - t0.pvp_xy[0], t0.pred_xy[1] - t0.pvp_xy[1]), t0.rotation_rad)
+        return Prior(scene.grid, drift, tuple(t.pred_xy for t in self.targets), tuple(t.k_m for t in self.targets))
+
+
+def _uniform_in_disk(rng: np.random.Generator, r_min: float, r_max: float) -> np.ndarray:
+    """A point uniform (by area) in the annulus r_min <= r <= r_max."""
+    r = math.sqrt(rng.uniform(r_min**2, r_max**2))
+    a = rng.uniform(-math.pi, math.pi)
+    return np.array([r * math.cos(a), r * math.sin(a)])
+
+
+def _predict(scene: Scene, pvp_cell: np.ndarray, k_m: float, failed: bool, rng: np.random.Generator) -> np.ndarray:
+    """Predicted PVP: within K normally; at 2-4 K or from another room on a failure (SPEC §4.7)."""
+    frame = scene.grid.frame
+    pvp_xy = frame.cell_to_world(pvp_cell)
+    if not failed:
+        return pvp_xy + _uniform_in_disk(rng, 0.0, k_m)
+    ws = scene.workspace
+    if ws.room_ids is not None and rng.random() < 0.5:
+        own = ws.room_ids[pvp_cell[0], pvp_cell[1]]
+        other = scene.traversable & (ws.room_ids > 0) & (ws.room_ids != own)
+        cells = np.argwhere(other)
+        if len(cells):
+            return frame.cell_to_world(cells[rng.integers(len(cells))])
+    return pvp_xy + _uniform_in_disk(rng, 2.0 * max(k_m, 0.5), 4.0 * max(k_m, 0.5))
+
+
+def sample_episode(
+    scene: Scene, config: EpisodeConfig, rng: np.random.Generator, episode: int = 0, seed: int = 0
+) -> EpisodeSpec | None:
+    """Sample a solvable episode on ``scene``, or None when the scene has none (SPEC §4)."""
+    ws = scene.workspace
+    candidates = [o.id for o in ws.objects if len(scene.success_region(o.id)) > 0]
+    if len(candidates) < config.n_targets:
+        return None
+    object_ids = [int(i) for i in rng.choice(candidates, size=config.n_targets, replace=False)]
+    field = scene.goal_field(object_ids)
+    d = field.distance_m[scene.traversable]
+    starts = np.argwhere(scene.traversable)[(d >= config.min_start_distance_m) & (d <= config.max_start_distance_m)]
+    if len(starts) == 0:
+        return None
+    start = starts[rng.integers(len(starts))]
+    frame = scene.grid.frame
+    targets = []
+    for oid in object_ids:
+        region = scene.success_region(oid)
+        pvp = region[rng.integers(len(region))]
+        k_m = float(rng.uniform(config.k_min_m, config.k_max_m))
+        failed = bool(rng.random() < config.prior_failure_rate)
+        pred = _predict(scene, pvp, k_m, failed, rng)
+        rotation = math.radians(float(rng.uniform(-config.prior_rotation_deg, config.prior_rotation_deg)))
+        pvp_xy = frame.cell_to_world(pvp)
+        targets.append(
+            TargetSpec(
+                oid, ws.objects[oid].label, ws.objects[oid].center_xy, (int(pvp[0]), int(pvp[1])), (float(pvp_xy[0]), float(pvp_xy[1])),
+                k_m, (float(pred[0]), float(pred[1])), rotation, failed,
+            )
+        )
+    start_xy = frame.cell_to_world(start)
+    return EpisodeSpec(
+        episode, seed, ws.name, (int(start[0]), int(start[1])), (float(start_xy[0]), float(start_xy[1])),
+        float(rng.uniform(-math.pi, math.pi)), tuple(targets), float(field.distance_m[start[0], start[1]]),
+    )

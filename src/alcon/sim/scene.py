@@ -1,0 +1,77 @@
+"""Per-workspace ground-truth geometry, computed once and shared by every episode on it."""
+
+from __future__ import annotations
+
+from functools import cached_property
+
+import numpy as np
+from numpy.typing import NDArray
+
+from alcon.sim.sensor import FovConfig, FovSensor
+from alcon.world.geodesic import GeodesicField, GridGraph
+from alcon.world.grid import FREE
+from alcon.world.traversability import main_component, traversable_mask
+from alcon.world.workspace import Workspace
+
+SUCCESS_RADIUS_M: float = 1.6
+"""Recognition distance for the target instance (paper)."""
+
+GOAL_FIELD_LIMIT_M: float = 250.0
+"""Geodesic search radius around goals: max start distance plus the path budget, with margin."""
+
+
+class Scene:
+    """A workspace plus its true traversable area, graph, sensor and success regions."""
+
+    def __init__(self, workspace: Workspace, fov: FovConfig = FovConfig()):
+        self.workspace = workspace
+        self.grid = workspace.grid
+        self.traversable: NDArray[np.bool_] = main_component(traversable_mask(workspace.grid))
+        """Robot-centre cells of the main 8-connected component (SPEC §2)."""
+        self.opaque: NDArray[np.bool_] = workspace.grid.cells != FREE
+        self.sensor = FovSensor(self.opaque, workspace.grid.resolution_m, fov)
+        self.object_id: NDArray[np.int32] = workspace.object_id_map()
+        self._regions: dict[int, NDArray[np.int64]] = {}
+
+    @cached_property
+    def graph(self) -> GridGraph:
+        return GridGraph.build(self.traversable, self.grid.resolution_m)
+
+    def success_region(self, object_id: int, radius_m: float = SUCCESS_RADIUS_M) -> NDArray[np.int64]:
+        """``(n, 2)`` traversable cells within ``radius_m`` of the object box with line of sight to it.
+
+        Line of sight: the segment from the cell centre to the nearest point of the box crosses
+        no opaque cell other than the object's own cells (SPEC §5).
+        """
+        if object_id in self._regions:
+            return self._regions[object_id]
+        obj = self.workspace.objects[object_id]
+        frame = self.grid.frame
+        x0, y0, x1, y1 = obj.bounds_xy
+        (r0, c0), (r1, c1) = frame.world_to_cell([[x0 - radius_m, y0 - radius_m], [x1 + radius_m, y1 + radius_m]])
+        rows, cols = self.grid.shape
+        r0, c0, r1, c1 = max(r0, 0), max(c0, 0), min(r1, rows - 1), min(c1, cols - 1)
+        rr, cc = np.mgrid[r0 : r1 + 1, c0 : c1 + 1]
+        cand = np.stack([rr.ravel(), cc.ravel()], axis=-1)
+        cand = cand[self.traversable[cand[:, 0], cand[:, 1]]]
+        centres = frame.cell_to_world(cand)
+        near = obj.distance_m(centres) <= radius_m
+        cand, centres = cand[near], centres[near]
+        if len(cand):
+            ends = obj.nearest_point(centres)
+            n = int(np.ceil(radius_m / frame.resolution_m * 4)) + 1
+            t = (np.arange(1, n) / n)[None, :, None]
+            pts = centres[:, None, :] + (ends - centres)[:, None, :] * t
+            cells = frame.world_to_cell(pts)
+            cells[..., 0] = np.clip(cells[..., 0], 0, rows - 1)
+            cells[..., 1] = np.clip(cells[..., 1], 0, cols - 1)
+            blocks = self.opaque[cells[..., 0], cells[..., 1]] & (self.object_id[cells[..., 0], cells[..., 1]] != object_id)
+            cand = cand[~blocks.any(axis=1)]
+        self._regions[object_id] = cand
+        return cand
+
+    def goal_field(self, object_ids: list[int]) -> GeodesicField:
+        """Geodesic distance to the nearest success region of any of ``object_ids``."""
+        regions = [self.success_region(i) for i in object_ids]
+        sources = np.concatenate(regions) if regions else np.zeros((0, 2), np.int64)
+        return self.graph.field(sources, limit_m=GOAL_FIELD_LIMIT_M)

@@ -1,0 +1,136 @@
+"""The robot in the world: motion along paths, observation and success (SPEC §3, §4).
+
+The robot follows its path cell by cell and observes every 0.25 m, heading along the direction
+of motion. It starts with a 360 degree scan. Success is recognising a target instance: one of its
+cells is visible, within 1.6 m of the robot. The episode then stops at once.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import NDArray
+
+from alcon.sim.detection import DetectionConfig, Detector
+from alcon.sim.episodes import EpisodeConfig, EpisodeSpec
+from alcon.sim.mapping import InternalMap
+from alcon.sim.observation import Observation
+from alcon.sim.scene import SUCCESS_RADIUS_M, Scene
+
+_HEADING_CELLS = 3  # heading is the direction over the last few cells, not the last 45-degree step
+
+
+class Simulation:
+    """State of one episode run."""
+
+    def __init__(
+        self,
+        scene: Scene,
+        spec: EpisodeSpec,
+        config: EpisodeConfig,
+        rng: np.random.Generator,
+        detection: DetectionConfig = DetectionConfig(),
+    ):
+        self.scene, self.spec, self.config, self.rng = scene, spec, config, rng
+        self.internal = InternalMap(scene.grid)
+        self.detector = Detector(scene.workspace, detection)
+        self.prior = spec.prior(scene)
+        self.cell: tuple[int, int] = spec.start_cell
+        self.yaw_rad = spec.start_yaw
+        self.path_m = 0.0
+        self.decisions = 0
+        self.success = False
+        self.trajectory: list[tuple[int, int]] = [spec.start_cell]
+        self._targets = {t.object_id: scene.workspace.objects[t.object_id] for t in spec.targets}
+        self._target_ids = np.array(sorted(self._targets), dtype=np.int64)
+
+    @property
+    def world_xy(self) -> NDArray[np.float64]:
+        return self.scene.grid.cell_to_world(self.cell)
+
+    @property
+    def out_of_budget(self) -> bool:
+        c = self.config
+        return self.decisions >= c.max_decisions or self.path_m >= c.max_path_m
+
+    @property
+    def done(self) -> bool:
+        return self.success or self.out_of_budget
+
+    def observe(self) -> NDArray[np.int64]:
+        """Take one view; map it, detect, and check recognition. Returns the visible cells."""
+        visible = self.scene.sensor.visible_cells(self.cell, self.yaw_rad)
+        self.internal.integrate(visible)
+        xy = self.world_xy
+        self.detector.update(visible, xy, self.decisions, self.rng)
+        ids = self.scene.object_id[visible[:, 0], visible[:, 1]]
+        for oid in np.intersect1d(ids, self._target_ids):
+            if self._targets[int(oid)].distance_m(xy) <= SUCCESS_RADIUS_M:
+                self.success = True
+        return visible
+
+    def scan(self) -> None:
+        """The 360 degree scan: ``scan_views`` evenly spaced views from the current heading."""
+        base = self.yaw_rad
+        for k in range(self.config.scan_views):
+            self.yaw_rad = base + 2 * math.pi * k / self.config.scan_views
+            self.observe()
+            if self.success:
+                return
+
+    def turn_to(self, yaw_rad: float) -> None:
+        self.yaw_rad = float(yaw_rad)
+        self.observe()
+
+    def follow(self, path: NDArray[np.int64]) -> int:
+        """Drive along ``path`` (cells, starting at the robot), observing every 0.25 m.
+
+        Stops early on success, when the path budget runs out, or before a cell the robot
+        cannot truly occupy (a bump: the internal map said free, the world disagrees).
+        Returns the number of cells advanced.
+        """
+        res = self.scene.grid.resolution_m
+        since_view = 0.0
+        moved = 0
+        for r, c in path[1:] if len(path) and tuple(path[0]) == self.cell else path:
+            r, c = int(r), int(c)
+            if not self.scene.traversable[r, c]:
+                # A bump: look at what stopped us, so the internal map learns it.
+                self.yaw_rad = math.atan2(r - self.cell[0], c - self.cell[1])
+                before = int(self.internal.known.sum())
+                self.observe()
+                if int(self.internal.known.sum()) == before:
+                    self.scan()
+                return moved
+            step = math.hypot(r - self.cell[0], c - self.cell[1]) * res
+            self.path_m += step
+            since_view += step
+            self.cell = (r, c)
+            self.trajectory.append(self.cell)
+            moved += 1
+            back = self.trajectory[max(0, len(self.trajectory) - 1 - _HEADING_CELLS)]
+            if back != self.cell:
+                self.yaw_rad = math.atan2(r - back[0], c - back[1])
+            if since_view >= self.config.observe_every_m - 1e-9:
+                since_view = 0.0
+                self.observe()
+                if self.success or self.path_m >= self.config.max_path_m:
+                    return moved
+        if since_view > 0:
+            self.observe()
+        return moved
+
+    def observation(self) -> Observation:
+        return Observation(
+            internal=self.internal.grid,
+            window=self.internal.known_window(),
+            cell=self.cell,
+            world_xy=tuple(float(v) for v in self.world_xy),  # type: ignore[arg-type]
+            yaw_rad=self.yaw_rad,
+            detections=tuple(self.detector.all),
+            target_labels=tuple(t.label for t in self.spec.targets),
+            prior=self.prior,
+            decision=self.decisions,
+            visited_cells=np.asarray(self.trajectory, dtype=np.int64),
+        )

@@ -1,0 +1,47 @@
+"""Workspaces by name: a map YAML path, or ``procedural:<seed>`` for a generated home."""
+
+from __future__ import annotations
+
+import zlib
+from functools import lru_cache
+
+import numpy as np
+
+from alcon.errors import AlconError
+from alcon.world.workspace import Workspace
+
+PROCEDURAL_PREFIX = "procedural:"
+
+
+def procedural_names(count: int, first_seed: int = 0) -> list[str]:
+    """Names of ``count`` procedural homes with consecutive seeds."""
+    return [f"{PROCEDURAL_PREFIX}{first_seed + k}" for k in range(count)]
+
+
+def furnish_rng(name: str, furnish_seed: int) -> np.random.Generator:
+    """The furnishing stream of one workspace: depends on its name, not on list order."""
+    return np.random.default_rng([furnish_seed, zlib.crc32(name.encode())])
+
+
+@lru_cache(maxsize=8)
+def open_workspace(name: str, furnish_seed: int | None = 0) -> Workspace:
+    """Load or generate the workspace ``name``; real maps are furnished unless ``furnish_seed`` is None.
+
+    Procedural homes are furnished by the generator itself.
+    """
+    if name.startswith(PROCEDURAL_PREFIX):
+        from alcon.world.generator import generate_home
+
+        try:
+            seed = int(name[len(PROCEDURAL_PREFIX) :])
+        except ValueError:
+            raise AlconError(f"bad procedural workspace name '{name}' (want procedural:<int>)") from None
+        return generate_home(seed)
+    from alcon.world.loader import load_workspace
+
+    ws = load_workspace(name)
+    if furnish_seed is None:
+        return ws
+    from alcon.world.furnish import furnish
+
+    return furnish(ws, furnish_rng(name, furnish_seed))
