@@ -1,0 +1,5 @@
+import sys
+
+from alcon.cli import main
+
+sys.exit(main())

@@ -1,0 +1,155 @@
+"""``alcon benchmark``: every planner on identical episodes, with CIs (SPEC §13).
+
+Work is split by episode: a job samples episode ``i`` once and runs every requested planner on
+it. Jobs run serially, in a process pool or as Ray tasks; the main process is the only writer of
+``episodes.sqlite`` and commits each job's rows as it finishes, so a killed run loses at most
+the jobs in flight, and ``--resume`` runs only the (episode, planner) pairs that are missing.
+"""
+
+from __future__ import annotations
+
+import json
+import multiprocessing
+import warnings
+from collections.abc import Iterator, Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+from tqdm import tqdm
+
+import alcon
+from alcon._io import atomic_write_text, ensure_writable_dir
+from alcon.errors import AlconError
+from alcon.eval.report import write_report
+from alcon.eval.runner import RunConfig, episode_spec, run_episode
+from alcon.eval.store import EpisodeStore
+from alcon.eval.summary import build_summary
+
+Job = tuple[int, tuple[str, ...]]
+
+
+@dataclass(frozen=True)
+class BenchmarkConfig:
+    """One benchmark invocation."""
+
+    run: RunConfig
+    """Workspaces, seed and episode protocol."""
+    planners: tuple[str, ...]
+    """Planner names, in report order."""
+    episodes: int
+    """Number of episodes; every planner runs each."""
+    out: Path
+    """Output folder for summary.json, episodes.sqlite and report.md."""
+    backend: str = "serial"
+    """``serial``, ``process`` or ``ray``."""
+    workers: int = 2
+    """Worker processes for ``process`` and ``ray``."""
+    resume: bool = False
+    """Continue an interrupted run in ``out``."""
+    ray_address: str | None = None
+    """Address of a running Ray cluster; None starts a local one."""
+    progress: bool = True
+    """Show a tqdm progress bar."""
+
+
+def run_job(run: RunConfig, job: Job) -> tuple[int, list[dict[str, object]]]:
+    """Sample episode ``job[0]`` and run each planner of ``job[1]`` on it."""
+    episode, planners = job
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        spec = episode_spec(run, episode)
+    if spec is None:
+        return episode, []
+    return episode, [run_episode(run, spec, p) for p in planners]
+
+
+def _fingerprint(config: BenchmarkConfig) -> str:
+    """What must match for ``--resume`` to continue a run."""
+    run = asdict(config.run)
+    return json.dumps({"run": run, "planners": config.planners, "episodes": config.episodes}, sort_keys=True)
+
+
+def _serial(run: RunConfig, jobs: Sequence[Job]) -> Iterator[tuple[int, list[dict[str, object]]]]:
+    for job in jobs:
+        yield run_job(run, job)
+
+
+def _process(run: RunConfig, jobs: Sequence[Job], workers: int) -> Iterator[tuple[int, list[dict[str, object]]]]:
+    # spawn: safe with torch and threads; workers cache scenes, so start-up is paid once.
+    ctx = multiprocessing.get_context("spawn")
+    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
+        futures = [pool.submit(run_job, run, job) for job in jobs]
+        for fut in as_completed(futures):
+            yield fut.result()
+
+
+def _jobs(config: BenchmarkConfig, store: EpisodeStore) -> list[Job]:
+    done = store.done()
+    skipped = {int(e) for e in json.loads(store.get_meta("skipped") or "[]")}
+    jobs = []
+    for e in range(config.episodes):
+        missing = tuple(p for p in config.planners if (e, p) not in done)
+        if missing and e not in skipped:
+            jobs.append((e, missing))
+    return jobs
+
+
+def run_benchmark(config: BenchmarkConfig) -> dict[str, object]:
+    """Run (or resume) the benchmark, write its outputs, and return the summary."""
+    out = ensure_writable_dir(config.out)
+    db_path = out / "episodes.sqlite"
+    if db_path.exists() and not config.resume:
+        raise AlconError("already holds a benchmark; pass --resume to continue it or choose another --out", db_path)
+    store = EpisodeStore(db_path)
+    try:
+        fingerprint = _fingerprint(config)
+        stored = store.get_meta("config")
+        if stored is None:
+            store.set_meta("config", fingerprint)
+        elif stored != fingerprint:
+            raise AlconError("was written with other options; rerun with the same options or another --out", db_path)
+        jobs = _jobs(config, store)
+        skipped = set(json.loads(store.get_meta("skipped") or "[]"))
+        if config.backend == "serial":
+            results = _serial(config.run, jobs)
+        elif config.backend == "process":
+            results = _process(config.run, jobs, config.workers)
+        elif config.backend == "ray":
+            from alcon.eval.ray_backend import run_ray
+
+            results = run_ray(config.run, jobs, config.workers, config.ray_address)
+        else:
+            raise AlconError(f"unknown backend '{config.backend}'; choose serial, process or ray")
+        total = len(jobs)
+        with tqdm(total=total, desc="episodes", unit="ep", disable=not config.progress or total == 0) as bar:
+            for episode, rows in results:
+                if rows:
+                    store.add(rows)
+                else:
+                    skipped.add(episode)
+                    store.set_meta("skipped", json.dumps(sorted(skipped)))
+                bar.update(1)
+        rows = store.rows()
+    finally:
+        store.close()
+    if skipped:
+        warnings.warn(f"{len(skipped)} episode(s) had no solvable start/target and were skipped", stacklevel=2)
+    ep = config.run.episode
+    header = {
+        "alcon_version": alcon.__version__,
+        "seed": config.run.seed,
+        "episodes": config.episodes,
+        "budget": ep.budget,
+        "workspaces": list(config.run.workspaces),
+        "k_range_m": [ep.k_min_m, ep.k_max_m],
+        "prior_failure_rate": ep.prior_failure_rate,
+        "n_targets": ep.n_targets,
+        "rf_decisions": ep.rf_decisions,
+        "furnish": {"enabled": config.run.furnish_seed is not None, "seed": config.run.furnish_seed},
+        "skipped_episodes": len(skipped),
+    }
+    summary = build_summary(header, config.planners, rows)
+    atomic_write_text(out / "summary.json", json.dumps(summary, indent=1) + "\n")
+    write_report(out, summary, rows)
+    return summary
