@@ -20,7 +20,7 @@ from PIL import Image, UnidentifiedImageError
 from alcon.errors import AlconError
 from alcon.world.grid import GridFrame
 from alcon.world.map_io import read_ros_map, rosmap_to_grid
-from alcon.world.workspace import Room, WorldObject, Workspace
+from alcon.world.workspace import Room, Workspace, WorldObject
 
 SEMANTICS_FORMAT: str = "alcon.semantics/1"
 SEMANTICS_SUFFIX: str = ".semantics.json"
@@ -108,9 +108,7 @@ def _room_image(path: Path, frame: GridFrame, n_rooms: int, source: Path) -> NDA
         raise AlconError(f"room image must be 8-bit or 16-bit grey, got mode {mode}", source=path)
     rows, cols = frame.shape
     if size != (cols, rows):
-        raise AlconError(
-            f"room image is {size[0]}x{size[1]}, the map is {cols}x{rows}", source=path
-        )
+        raise AlconError(f"room image is {size[0]}x{size[1]}, the map is {cols}x{rows}", source=path)
     unlisted = arr[(arr < 0) | (arr > n_rooms)]
     if unlisted.size:
         raise AlconError(

@@ -184,23 +184,22 @@ def _read_pixels(path: Path, yaml_path: Path) -> tuple[NDArray[Any], NDArray[Any
         raise AlconError(f"cannot read map image ({exc.__class__.__name__})", source=path) from None
     _check_pnm_length(path, raw)
     try:
-        with Image.open(path) as im:
-            im.load()
-            mode = im.mode
-            if mode in ("L", "LA", "RGB", "RGBA"):
-                pass
-            elif mode in ("I", "I;16", "I;16B", "I;16L", "I;16N"):
-                arr16 = np.asarray(im, dtype=np.int64)
+        with Image.open(io.BytesIO(raw)) as opened:
+            opened.load()
+            pic: Image.Image = opened
+            mode = pic.mode
+            if mode in ("I", "I;16", "I;16B", "I;16L", "I;16N"):
+                arr16 = np.asarray(pic, dtype=np.int64)
                 if arr16.size and (arr16.min() < 0 or arr16.max() > 65535):
                     raise AlconError(f"unsupported image mode {mode} with values outside 0..65535", source=path)
                 return arr16[..., None], None, 65535.0
-            elif mode in ("1", "P", "PA", "La", "RGBa", "RGBX", "CMYK", "YCbCr", "LAB", "HSV"):
-                has_alpha = mode in ("PA", "La", "RGBa") or "transparency" in im.info
-                im = im.convert("RGBA" if has_alpha else "RGB")
-                mode = im.mode
-            else:
+            if mode in ("1", "P", "PA", "La", "RGBa", "RGBX", "CMYK", "YCbCr", "LAB", "HSV"):
+                has_alpha = mode in ("PA", "La", "RGBa") or "transparency" in pic.info
+                pic = pic.convert("RGBA" if has_alpha else "RGB")
+                mode = pic.mode
+            elif mode not in ("L", "LA", "RGB", "RGBA"):
                 raise AlconError(f"unsupported image mode {mode}", source=path)
-            arr = np.asarray(im)
+            arr = np.asarray(pic)
     except AlconError:
         raise
     except (UnidentifiedImageError, Image.DecompressionBombError):
@@ -375,7 +374,7 @@ def _encode_scale(m: RosMap, source: Path) -> NDArray[np.uint8]:
         )
     # Transparent cells get a grey between the thresholds, so ROS 1 map_server (which tests the
     # thresholds before alpha) reads them as unknown too.
-    mid = int(round(255.0 * (1.0 - (m.free_thresh + m.occupied_thresh) / 2.0)))
+    mid = round(255.0 * (1.0 - (m.free_thresh + m.occupied_thresh) / 2.0))
     grey = np.where(known, grey, mid).astype(np.uint8)
     alpha = np.where(known, 255, 0).astype(np.uint8)
     return np.dstack([grey, grey, grey, alpha])
@@ -448,7 +447,7 @@ def _write_atomic(files: list[tuple[Path, bytes]], source: Path) -> None:
                 tmp.unlink()
 
 
-def write_ros_map(map: RosMap, path_to_yaml: str | Path, mode: str = "trinary") -> None:  # noqa: A002
+def write_ros_map(map: RosMap, path_to_yaml: str | Path, mode: str = "trinary") -> None:
     """Write ``map`` as ``path_to_yaml`` plus its image, as Nav2's map_saver does.
 
     * trinary (map_saver): values outside 0..100 → 205, ``<= rint(100 free_thresh)`` → 254,
