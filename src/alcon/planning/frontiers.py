@@ -1,8 +1,11 @@
 """Frontier extraction and clustering (SPEC §6, after explore_lite).
 
-A frontier cell is a known-free, traversable cell of the internal map with an unknown
-4-neighbour. Frontier cells are grouped by 8-connectivity; clusters shorter than
-``min_frontier_size_m`` (0.5 m, explore_lite's ``min_frontier_size``) are dropped.
+A frontier cell is a known-free cell of the internal map with an unknown 4-neighbour. Frontier
+cells are grouped by 8-connectivity; clusters shorter than ``min_frontier_size_m`` (0.5 m,
+explore_lite's ``min_frontier_size``) are dropped, and so are clusters with no traversable,
+reachable cell. [ours] The size counts every frontier cell, as explore_lite does, not only the
+traversable ones: a 0.7 m door has just 3-5 cells with 0.18 m clearance, and the SPEC's literal
+rule would drop the frontier in nearly every doorway. The subgoal is always traversable.
 """
 
 from __future__ import annotations
@@ -30,20 +33,20 @@ class FrontierCluster:
     size_m: float
     """Cell count times the resolution: the frontier's length."""
     goal: NDArray[np.int64]
-    """The reachable cell nearest the centroid (the cluster's subgoal)."""
+    """The reachable traversable cell of the cluster nearest its centroid (the subgoal)."""
     distance_m: float
     """Geodesic distance from the robot to ``goal``."""
 
 
-def frontier_mask(cells: NDArray[np.uint8], traversable: NDArray[np.bool_]) -> NDArray[np.bool_]:
-    """Known-free traversable cells with an unknown 4-neighbour."""
+def frontier_mask(cells: NDArray[np.uint8]) -> NDArray[np.bool_]:
+    """Known-free cells with an unknown 4-neighbour."""
     unknown = cells == UNKNOWN
     touches = np.zeros_like(unknown)
     touches[1:, :] |= unknown[:-1, :]
     touches[:-1, :] |= unknown[1:, :]
     touches[:, 1:] |= unknown[:, :-1]
     touches[:, :-1] |= unknown[:, 1:]
-    return (cells == FREE) & traversable & touches
+    return (cells == FREE) & touches
 
 
 def find_frontiers(
@@ -54,7 +57,7 @@ def find_frontiers(
     min_size_m: float = MIN_FRONTIER_SIZE_M,
 ) -> list[FrontierCluster]:
     """Reachable frontier clusters of an internal map; ``distance_m`` is the robot's geodesic field."""
-    labels, n = ndimage.label(frontier_mask(cells, traversable), structure=EIGHT_CONNECTED)
+    labels, n = ndimage.label(frontier_mask(cells), structure=EIGHT_CONNECTED)
     if n == 0:
         return []
     idx = np.flatnonzero(labels)
@@ -62,7 +65,7 @@ def find_frontiers(
     order = np.argsort(lab, kind="stable")
     idx, lab = idx[order], lab[order]
     rc = np.stack(np.unravel_index(idx, labels.shape), axis=-1)
-    dist = distance_m.ravel()[idx]
+    dist = np.where(traversable.ravel()[idx], distance_m.ravel()[idx], np.inf)
     splits = np.flatnonzero(np.diff(lab)) + 1
     min_cells = min_size_m / resolution_m - 1e-9
     clusters = []

@@ -70,7 +70,12 @@ class Oracle(Planner):
         if truth is None:
             raise ValueError("the oracle needs the episode's truth")
         self._pvps = np.array([t.pvp_cell for t in truth.targets], dtype=np.int64)
-        self._target_xy = [t.target_xy for t in truth.targets]
+        # Face the point of the landmark's box nearest the PVP: a 40 degree view centred there sees it.
+        self._target_xy = []
+        for t in truth.targets:
+            (cx, cy), (sx, sy) = t.target_xy, t.target_size_xy
+            px, py = t.pvp_xy
+            self._target_xy.append((min(max(px, cx - sx / 2), cx + sx / 2), min(max(py, cy - sy / 2), cy + sy / 2)))
 
     def choose(self, decision: Decision) -> Subgoal | None:
         dist = decision.distance_m(self._pvps)

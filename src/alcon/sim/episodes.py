@@ -72,6 +72,8 @@ class TargetSpec:
     """Its label (the ON goal)."""
     target_xy: tuple[float, float]
     """Centre of the target object (m)."""
+    target_size_xy: tuple[float, float]
+    """Size of the target object's box (m)."""
     pvp_cell: tuple[int, int]
     """True previously visited viewpoint."""
     pvp_xy: tuple[float, float]
@@ -167,7 +169,7 @@ def sample_episode(
         pvp_xy = frame.cell_to_world(pvp)
         targets.append(
             TargetSpec(
-                oid, ws.objects[oid].label, ws.objects[oid].center_xy, (int(pvp[0]), int(pvp[1])), (float(pvp_xy[0]), float(pvp_xy[1])),
+                oid, ws.objects[oid].label, ws.objects[oid].center_xy, ws.objects[oid].size_xy, (int(pvp[0]), int(pvp[1])), (float(pvp_xy[0]), float(pvp_xy[1])),
                 k_m, (float(pred[0]), float(pred[1])), rotation, failed,
             )
         )

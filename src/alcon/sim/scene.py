@@ -38,35 +38,39 @@ class Scene:
         return GridGraph.build(self.traversable, self.grid.resolution_m)
 
     def success_region(self, object_id: int, radius_m: float = SUCCESS_RADIUS_M) -> NDArray[np.int64]:
-        """``(n, 2)`` traversable cells within ``radius_m`` of the object box with line of sight to it.
+        """``(n, 2)`` traversable cells within ``radius_m`` of the object box that see one of its cells.
 
-        Line of sight: the segment from the cell centre to the nearest point of the box crosses
-        no opaque cell other than the object's own cells (SPEC §5).
+        Line of sight uses the sensor's own rays, so a robot standing in the region and facing
+        the object recognises it (SPEC §5). Only the object's rim cells need testing: a ray to an
+        inner cell crosses the rim first.
         """
         if object_id in self._regions:
             return self._regions[object_id]
         obj = self.workspace.objects[object_id]
         frame = self.grid.frame
+        rows, cols = self.grid.shape
         x0, y0, x1, y1 = obj.bounds_xy
         (r0, c0), (r1, c1) = frame.world_to_cell([[x0 - radius_m, y0 - radius_m], [x1 + radius_m, y1 + radius_m]])
-        rows, cols = self.grid.shape
         r0, c0, r1, c1 = max(r0, 0), max(c0, 0), min(r1, rows - 1), min(c1, cols - 1)
         rr, cc = np.mgrid[r0 : r1 + 1, c0 : c1 + 1]
         cand = np.stack([rr.ravel(), cc.ravel()], axis=-1)
         cand = cand[self.traversable[cand[:, 0], cand[:, 1]]]
-        centres = frame.cell_to_world(cand)
-        near = obj.distance_m(centres) <= radius_m
-        cand, centres = cand[near], centres[near]
-        if len(cand):
-            ends = obj.nearest_point(centres)
-            n = int(np.ceil(radius_m / frame.resolution_m * 4)) + 1
-            t = (np.arange(1, n) / n)[None, :, None]
-            pts = centres[:, None, :] + (ends - centres)[:, None, :] * t
-            cells = frame.world_to_cell(pts)
-            cells[..., 0] = np.clip(cells[..., 0], 0, rows - 1)
-            cells[..., 1] = np.clip(cells[..., 1], 0, cols - 1)
-            blocks = self.opaque[cells[..., 0], cells[..., 1]] & (self.object_id[cells[..., 0], cells[..., 1]] != object_id)
-            cand = cand[~blocks.any(axis=1)]
+        cand = cand[obj.distance_m(frame.cell_to_world(cand)) <= radius_m]
+        own = self.object_id == object_id
+        cells = np.argwhere(own[max(r0 - 1, 0) : r1 + 2, max(c0 - 1, 0) : c1 + 2]) + (max(r0 - 1, 0), max(c0 - 1, 0))
+        padded = np.pad(own, 1)
+        inner = (
+            padded[cells[:, 0], cells[:, 1] + 1] & padded[cells[:, 0] + 2, cells[:, 1] + 1]
+            & padded[cells[:, 0] + 1, cells[:, 1]] & padded[cells[:, 0] + 1, cells[:, 1] + 2]
+        )
+        rim = cells[~inner]
+        if len(cand) and len(rim):
+            pairs_from = np.repeat(cand, len(rim), axis=0)
+            pairs_to = np.tile(rim, (len(cand), 1))
+            seen = self.sensor.line_of_sight(pairs_from, pairs_to).reshape(len(cand), len(rim)).any(axis=1)
+            cand = cand[seen]
+        else:
+            cand = cand[:0]
         self._regions[object_id] = cand
         return cand
 

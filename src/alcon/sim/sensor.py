@@ -51,6 +51,24 @@ class FovSensor:
         is_end = (sample_cells == self._offsets[:, None, :]).all(axis=-1)
         sample_cells[is_end] = 0  # the robot's own cell: never opaque for a placed robot
         self._samples = sample_cells
+        self._reach = reach
+        self._offset_index = np.full((2 * reach + 1, 2 * reach + 1), -1, dtype=np.int64)
+        self._offset_index[self._offsets[:, 0] + reach, self._offsets[:, 1] + reach] = np.arange(len(self._offsets))
+
+    def line_of_sight(self, from_cells: NDArray[np.int64], to_cells: NDArray[np.int64]) -> NDArray[np.bool_]:
+        """Whether each ``to`` cell is seen from its ``from`` cell, ignoring heading (same rays as the FOV)."""
+        d = np.asarray(to_cells, dtype=np.int64) - np.asarray(from_cells, dtype=np.int64)
+        inside = (np.abs(d) <= self._reach).all(axis=1)
+        idx = np.full(len(d), -1, dtype=np.int64)
+        idx[inside] = self._offset_index[d[inside, 0] + self._reach, d[inside, 1] + self._reach]
+        ok = idx >= 0
+        out = np.zeros(len(d), dtype=bool)
+        if ok.any():
+            base = np.asarray(from_cells, dtype=np.int64)[ok] + self._pad
+            samples = self._samples[idx[ok]]
+            blocked = self._opaque[samples[..., 0] + base[:, None, 0], samples[..., 1] + base[:, None, 1]].any(axis=1)
+            out[ok] = ~blocked
+        return out
 
     def visible_cells(self, cell: tuple[int, int], yaw_rad: float) -> NDArray[np.int64]:
         """``(n, 2)`` cells seen from the centre of ``cell`` facing ``yaw_rad`` (robot cell included)."""
