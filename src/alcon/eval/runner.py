@@ -84,6 +84,7 @@ def run_episode(
     warmup.reset(first, planner_rng)
     times_ms: list[float] = []
     subgoals: list[tuple[int, int]] = []
+    reached: dict[tuple[int, int], int] = {}
     idle = 0
     while not sim.done:
         t0 = time.perf_counter()
@@ -109,7 +110,10 @@ def run_episode(
         if sim.done:
             break
         if abs(sim.cell[0] - goal.cell[0]) + abs(sim.cell[1] - goal.cell[1]) <= 2:
-            subgoals.append(goal.cell)  # reached: do not come back if its frontier stays open
+            # Reached. A frontier that stays open after a second visit is given up on.
+            reached[goal.cell] = reached.get(goal.cell, 0) + 1
+            if reached[goal.cell] >= 2:
+                subgoals.append(goal.cell)
         look = goal.look_at_xy
         if look is not None:
             xy = sim.world_xy
@@ -118,6 +122,8 @@ def run_episode(
             yaw = decision.unknown_side_yaw(goal.cell)
             if yaw is not None:
                 sim.turn_to(yaw)
+            if reached.get(goal.cell, 0) >= 1 and decision.unknown_side_yaw(goal.cell) is not None:
+                sim.scan()  # the frontier's far side was not covered by one view
     if trace is not None:
         trace(sim, Decision(sim.observation(), blacklist=subgoals), None)
     field_ = _goal_field(spec.workspace, config.furnish_seed, tuple(spec.object_ids))

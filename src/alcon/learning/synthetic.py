@@ -378,11 +378,13 @@ def default_free_masks(
     seed: int = 0,
     n_procedural: int = 40,
     shared_dirs: Sequence[str | Path] | None = None,
+    first: int = 0,
 ) -> list[NDArray[np.bool_]]:
     """Free masks of the training workspaces.
 
     ``n_procedural`` homes from :func:`alcon.world.generator.generate_home` with seeds
-    ``TRAIN_SEED_BASE + 10_000 * seed + i`` (disjoint from the benchmark's seeds), then every map
+    ``TRAIN_SEED_BASE + 10_000 * seed + i``, ``i = first .. first + n_procedural - 1`` (disjoint from
+    the benchmark's seeds; validation takes other ``i`` than training), then every map
     YAML found under ``shared_dirs`` (recursively) through :func:`alcon.world.loader.load_workspace`.
     Without the generator (a partial install) simple built-in rectilinear homes stand in.
     """
@@ -391,13 +393,12 @@ def default_free_masks(
         from alcon.world.generator import generate_home
     except ImportError:
         generate_home = None
-    rng = np.random.default_rng([seed, 0x5EED])
-    for i in range(n_procedural):
+    for i in range(first, first + n_procedural):
         if generate_home is not None:
             ws = generate_home(TRAIN_SEED_BASE + 10_000 * seed + i)
             masks.append(np.asarray(ws.grid.cells) == 0)
         else:
-            masks.append(fallback_home(rng))
+            masks.append(fallback_home(np.random.default_rng([seed, i, 0x5EED])))
     if shared_dirs:
         from alcon.world.loader import load_workspace
 

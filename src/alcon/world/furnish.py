@@ -365,8 +365,12 @@ class Placer:
         table: Sequence[ObjectType],
         room: int | None,
         max_tries: int = DEFAULT_MAX_TRIES,
+        single: frozenset[str] = frozenset(),
     ) -> int:
-        """Draw and place up to ``n`` objects by weight for ``table_type``; returns how many fit."""
+        """Draw and place up to ``n`` objects by weight for ``table_type``; returns how many fit.
+
+        Labels in ``single`` are treated as not ``multiple`` (the generator's fixtures).
+        """
         if table_type is None or n <= 0:
             return 0
         present = {o.label for o in self.by_region.get(rid, ())}
@@ -379,7 +383,7 @@ class Placer:
                 for t in table
                 if t.weight(table_type) > 0
                 and t.label not in failed
-                and (t.multiple or t.label not in present)
+                and ((t.multiple and t.label not in single) or t.label not in present)
                 and (t.solid or has_support)
             ]
             if not pool:
