@@ -265,7 +265,12 @@ class Placer:
     # -------------------------------------------------------------------------------- placing
 
     def place(
-        self, rng: np.random.Generator, rid: int, otype: ObjectType, room: int | None, max_tries: int = DEFAULT_MAX_TRIES
+        self,
+        rng: np.random.Generator,
+        rid: int,
+        otype: ObjectType,
+        room: int | None,
+        max_tries: int = DEFAULT_MAX_TRIES,
     ) -> WorldObject | None:
         """Place one object of ``otype`` in region ``rid``; None if no accepted spot was found."""
         if otype.solid:

@@ -5,8 +5,8 @@ seed names the same home on every machine (numpy's PCG64 streams are platform in
 
 Layout [ours]
 -------------
-* The house is a rectangle of 8-20 m per side (outer wall 0.2 m included, about 11-20 m² of
-  floor per room), in a grid with a 0.5 m unknown margin (so the grid is 9-21 m per side). The
+* The house is a rectangle of 8-20 m per side (outer wall 0.2 m included, about 11-22 m² of
+  house per room), in a grid with a 0.5 m unknown margin (so the grid is 9-21 m per side). The
   outer wall is OCCUPIED, so free cells never touch unknown ones.
 * It holds 4-9 rooms. With 6 or more rooms, a corridor (1.2-1.5 m wide) often runs along the long
   axis. The floor is then cut by binary space partitioning: the largest room that can be split is
@@ -121,8 +121,8 @@ def _floor_plan(rng: np.random.Generator) -> tuple[int, int, int, list[_Rect], _
     """House size (rows, cols), wall thickness, room rectangles and the corridor (or None)."""
     n_rooms = int(rng.integers(4, 10))
     t = int(rng.integers(1, 3))
-    area = n_rooms * rng.uniform(11.0, 20.0)
-    aspect = math.exp(rng.uniform(-0.35, 0.35))
+    area = n_rooms * rng.uniform(11.0, 22.0)
+    aspect = math.exp(rng.uniform(-0.5, 0.5))
     lo, hi = SIDE_RANGE_M
     w_m = min(max(math.sqrt(area * aspect), lo), hi)
     h_m = min(max(area / w_m, lo), hi)
