@@ -1,4 +1,8 @@
-"""Planner names and construction: the one place that knows every planner (SPEC §7)."""
+"""Planner names and construction: the one place that knows every planner (SPEC §7).
+
+The semantic and learned planners are imported only when asked for, so the geometric ones run
+without the ``[semantic]`` and ``[learn]`` extras.
+"""
 
 from __future__ import annotations
 
@@ -6,11 +10,13 @@ from alcon.errors import AlconError
 from alcon.planning.base import Planner
 from alcon.planning.geometric import NearestFrontier, Oracle, RandomFrontier
 
-PLANNER_NAMES: tuple[str, ...] = ("rf", "nf", "oracle")
+PLANNER_NAMES: tuple[str, ...] = ("rf", "nf", "tfp", "on", "alc", "alcon", "alcon+", "oracle")
 """Every planner, in report order."""
 
+FUSION_RULES: tuple[str, ...] = ("inverse-variance", "linear", "exp")
 
-def make_planner(name: str) -> Planner:
+
+def make_planner(name: str, fusion_rule: str = "inverse-variance") -> Planner:
     """A fresh planner for ``name``; unknown names are refused with the list of known ones."""
     match name:
         case "rf":
@@ -19,6 +25,29 @@ def make_planner(name: str) -> Planner:
             return NearestFrontier()
         case "oracle":
             return Oracle()
+        case "tfp":
+            from alcon.semantics.tfp import TrainingFreePlanner
+
+            return TrainingFreePlanner()
+        case "on":
+            from alcon.learning.planners import LearnedOn
+
+            return LearnedOn()
+        case "alc":
+            from alcon.learning.planners import LearnedAlc
+
+            return LearnedAlc()
+        case "alcon":
+            from alcon.learning.fusion import FusionConfig
+            from alcon.learning.planners import Alcon
+
+            return Alcon(fusion=FusionConfig(rule=fusion_rule))  # type: ignore[arg-type]
+        case "alcon+":
+            from alcon.learning.belief import BeliefPlanner
+            from alcon.learning.planners import LearnedOn
+
+            on = LearnedOn()
+            return BeliefPlanner(fallback=on, score_fn=lambda d: on.tfp.score_map(d.obs))
     raise AlconError(f"unknown planner '{name}'; choose from {', '.join(PLANNER_NAMES)}")
 
 

@@ -35,7 +35,7 @@ from alcon.sim.observation import Observation
 from alcon.world.grid import FREE, UNKNOWN
 
 ScoreFn = Callable[[Decision], NDArray[np.uint8]]
-"""Returns the TFP score map over the decision window."""
+"""Returns the TFP score map over the whole internal grid."""
 
 
 @dataclass(frozen=True)
@@ -134,12 +134,7 @@ class BeliefPlanner(Planner):
 
     def _scores_on(self, decision: Decision, lo: NDArray[np.int64], hi: NDArray[np.int64]) -> NDArray[np.float64]:
         assert self.score_fn is not None
-        window_scores = self.score_fn(decision).astype(float)
-        out = np.zeros((hi - lo).tolist())
-        a = decision.offset - lo
-        h, w = window_scores.shape
-        out[a[0] : a[0] + h, a[1] : a[1] + w] = window_scores
-        return out
+        return self.score_fn(decision)[lo[0] : hi[0], lo[1] : hi[1]].astype(float)
 
     def choose(self, decision: Decision) -> Subgoal | None:
         if self.prior_failed:

@@ -1,0 +1,198 @@
+"""The learned planners ``on``, ``alc`` and ``alcon`` (SPEC §9–§11, paper §RLP, §Integrating).
+
+All three build a score map on a *canvas*: the known window of the internal map, grown to hold
+every prior disk, so that the crop of SPEC §9 sees both the mapped region and the scores.
+
+* ``on``: f_ON on the ON score map (the TFP score map's top-3 disks), monitored by TFP: if the
+  TFP subgoal p_M and the network's p_I are more than G = 5 m apart, p = 0.7·p_M + 0.3·p_I,
+  else p = p_M.
+* ``alc``: f_ALC on one 255 disk of radius 2 m per predicted PVP.
+* ``alcon``: p = w_ALC(K)·p_ALC + (1 − w_ALC)·p_ON; an output outside the map is invalid and the
+  other is used.
+
+The chosen point snaps to the nearest reachable frontier cell (Euclidean), as in the paper.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from alcon.learning.fusion import FusionConfig, fuse
+from alcon.learning.weights import SubgoalRegressor
+from alcon.planning.base import Planner
+from alcon.planning.decision import Decision, Subgoal
+from alcon.semantics.score_map import on_score_map
+from alcon.semantics.tfp import TrainingFreePlanner
+from alcon.sim.episodes import EpisodeSpec
+from alcon.sim.observation import Observation
+from alcon.world.grid import UNKNOWN
+
+ALC_DISK_RADIUS_M: float = 2.0
+"""Radius of the ALC score map's disk (paper)."""
+
+
+@dataclass(frozen=True)
+class MonitorConfig:
+    """The TFP monitor of the ON model (paper §RLP)."""
+
+    gate_m: float = 5.0
+    """G: blend only when p_M and p_I are farther apart than this."""
+    tfp_share: float = 0.7
+    """Share of p_M in the blend."""
+
+
+@dataclass
+class Canvas:
+    """A window of the internal map in which score maps are drawn."""
+
+    offset: NDArray[np.int64]
+    """Full-grid cell of the canvas' (0, 0)."""
+    mapped: NDArray[np.bool_]
+    """Known cells of the internal map inside the canvas."""
+    resolution_m: float = field(default=0.1)
+
+    @classmethod
+    def for_decision(cls, decision: Decision) -> Canvas:
+        obs = decision.obs
+        lo = decision.offset.copy()
+        hi = decision.offset + decision.cells.shape
+        for (x, y), k in zip(obs.prior.predictions_xy, obs.prior.k_m):
+            c = obs.internal.world_to_cell((x, y))
+            r = int(math.ceil(ALC_DISK_RADIUS_M / decision.resolution_m)) + 1
+            lo, hi = np.minimum(lo, c - r), np.maximum(hi, c + r + 1)
+        lo, hi = np.maximum(lo, 0), np.minimum(hi, obs.internal.shape)
+        mapped = obs.internal.cells[lo[0] : hi[0], lo[1] : hi[1]] != UNKNOWN
+        return cls(lo, mapped, decision.resolution_m)
+
+    def crop(self, full_map: NDArray[np.uint8]) -> NDArray[np.uint8]:
+        """The canvas' part of a map drawn over the whole internal grid."""
+        h, w = self.mapped.shape
+        return full_map[self.offset[0] : self.offset[0] + h, self.offset[1] : self.offset[1] + w]
+
+    def disk_map(self, decision: Decision, centres_xy: list[tuple[float, float]], value: int = 255) -> NDArray[np.uint8]:
+        out = np.zeros(self.mapped.shape, dtype=np.uint8)
+        rr, cc = np.mgrid[0 : out.shape[0], 0 : out.shape[1]]
+        r_cells = ALC_DISK_RADIUS_M / self.resolution_m
+        for xy in centres_xy:
+            c = decision.obs.internal.world_to_cell(xy) - self.offset
+            out[(rr - c[0]) ** 2 + (cc - c[1]) ** 2 <= r_cells**2] = value
+        return out
+
+
+def world_to_float_cell(decision: Decision, world_xy: tuple[float, float] | None) -> NDArray[np.float64] | None:
+    """Continuous ``(row, col)`` of a world point (cell centres at integers)."""
+    if world_xy is None:
+        return None
+    frame = decision.obs.internal.frame
+    col = (world_xy[0] - frame.origin_xy[0]) / frame.resolution_m - 0.5
+    row = (world_xy[1] - frame.origin_xy[1]) / frame.resolution_m - 0.5
+    return np.array([row, col])
+
+
+def in_map(decision: Decision, cell_rc: NDArray[np.float64] | None) -> bool:
+    if cell_rc is None or not np.all(np.isfinite(cell_rc)):
+        return False
+    rows, cols = decision.obs.internal.shape
+    return bool(0 <= cell_rc[0] < rows and 0 <= cell_rc[1] < cols)
+
+
+def snap_to_frontier(decision: Decision, cell_rc: NDArray[np.float64]) -> Subgoal | None:
+    """The reachable frontier cell nearest (Euclidean) to a point (SPEC §11)."""
+    cells = [f.cells[np.isfinite(decision.distance_m(f.cells))] for f in decision.frontiers]
+    cells = [c for c in cells if len(c)]
+    if not cells:
+        return None
+    all_cells = np.concatenate(cells)
+    k = int(np.argmin(((all_cells - np.asarray(cell_rc)) ** 2).sum(axis=1)))
+    return Subgoal((int(all_cells[k, 0]), int(all_cells[k, 1])))
+
+
+class LearnedOn(Planner):
+    """``on``: f_ON on the ON score map, monitored by TFP."""
+
+    name = "on"
+
+    def __init__(self, tfp: TrainingFreePlanner | None = None, model: SubgoalRegressor | None = None,
+                 monitor: MonitorConfig = MonitorConfig()):
+        self.tfp = tfp if tfp is not None else TrainingFreePlanner()
+        self.model = model if model is not None else SubgoalRegressor("on")
+        self.monitor = monitor
+        self.last_point: NDArray[np.float64] | None = None
+
+    def reset(self, obs: Observation, rng: np.random.Generator, truth: EpisodeSpec | None = None) -> None:
+        super().reset(obs, rng, None)
+        self.tfp.reset(obs, rng, None)
+
+    def point(self, decision: Decision) -> NDArray[np.float64] | None:
+        """p (full-grid float cell) before snapping, or None when TFP has no frontier."""
+        if self.tfp.choose(decision) is None:
+            return None
+        pm = world_to_float_cell(decision, self.tfp.last_pm_xy)
+        canvas = Canvas.for_decision(decision)
+        tfp_scores = canvas.crop(self.tfp.score_map(decision.obs))
+        if not tfp_scores.any():
+            return pm  # no semantic evidence: f_ON would see an empty map
+        scores = on_score_map(tfp_scores, decision.resolution_m)
+        pi = np.asarray(self.model.predict_cell(scores, canvas.mapped, decision.resolution_m)) + canvas.offset
+        if not in_map(decision, pi):
+            return pm
+        gap_m = float(np.hypot(*(pm - pi))) * decision.resolution_m
+        if gap_m > self.monitor.gate_m:
+            return self.monitor.tfp_share * pm + (1 - self.monitor.tfp_share) * pi
+        return pm
+
+    def choose(self, decision: Decision) -> Subgoal | None:
+        p = self.point(decision)
+        self.last_point = p
+        return None if p is None else snap_to_frontier(decision, p)
+
+
+class LearnedAlc(Planner):
+    """``alc``: f_ALC on the prior's predicted PVP disk(s)."""
+
+    name = "alc"
+
+    def __init__(self, model: SubgoalRegressor | None = None):
+        self.model = model if model is not None else SubgoalRegressor("alc")
+
+    def point(self, decision: Decision) -> NDArray[np.float64] | None:
+        canvas = Canvas.for_decision(decision)
+        scores = canvas.disk_map(decision, list(decision.obs.prior.predictions_xy))
+        p = np.asarray(self.model.predict_cell(scores, canvas.mapped, decision.resolution_m)) + canvas.offset
+        return p if in_map(decision, p) else None
+
+    def choose(self, decision: Decision) -> Subgoal | None:
+        p = self.point(decision)
+        if p is None:
+            return None
+        return snap_to_frontier(decision, p)
+
+
+class Alcon(Planner):
+    """``alcon``: the K-weighted fusion of ``on`` and ``alc`` (paper §Integrating, SPEC §11)."""
+
+    name = "alcon"
+
+    def __init__(self, on: LearnedOn | None = None, alc: LearnedAlc | None = None, fusion: FusionConfig = FusionConfig()):
+        self.on = on if on is not None else LearnedOn()
+        self.alc = alc if alc is not None else LearnedAlc()
+        self.fusion = fusion
+
+    def reset(self, obs: Observation, rng: np.random.Generator, truth: EpisodeSpec | None = None) -> None:
+        super().reset(obs, rng, None)
+        self.on.reset(obs, rng, None)
+        self.alc.reset(obs, rng, None)
+        k_m = min(obs.prior.k_m)
+        self.w_alc = float(self.fusion.w_alc(k_m, self.on.model.sigma_m, self.alc.model.sigma_m))
+
+    def choose(self, decision: Decision) -> Subgoal | None:
+        p_on = self.on.point(decision)
+        p_alc = self.alc.point(decision)
+        p = fuse(p_on, p_alc, self.w_alc, in_map(decision, p_on), in_map(decision, p_alc))
+        if p is None:
+            return None
+        return snap_to_frontier(decision, p)
