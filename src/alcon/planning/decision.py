@@ -66,8 +66,16 @@ class Decision:
 
     @cached_property
     def frontiers(self) -> list[FrontierCluster]:
-        """Reachable frontier clusters away from earlier subgoals, in full-grid cells."""
-        found = find_frontiers(self.cells, self.traversable, self.field.distance_m, self.resolution_m, self._min_frontier_size_m)
+        """Reachable frontier clusters away from earlier subgoals, in full-grid cells.
+
+        [ours] When no cluster reaches the minimum size, smaller ones are kept rather than ending
+        the search: a narrow gap between furniture may be the only way on.
+        """
+        out = self._frontiers(self._min_frontier_size_m)
+        return out if out else self._frontiers(0.0)
+
+    def _frontiers(self, min_size_m: float) -> list[FrontierCluster]:
+        found = find_frontiers(self.cells, self.traversable, self.field.distance_m, self.resolution_m, min_size_m)
         out = []
         for f in found:
             cells = f.cells + self.offset
