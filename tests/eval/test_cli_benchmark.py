@@ -1,0 +1,280 @@
+"""``alcon benchmark`` end to end on three shared apartments, and its refusals (SPEC §13)."""
+
+from __future__ import annotations
+
+import json
+import sqlite3
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from alcon.cli import main
+from alcon.sim.sensor import FovSensor
+from alcon.world.catalog import open_workspace
+from alcon.world.geodesic import GridGraph
+from alcon.world.grid import FREE
+from alcon.world.loader import load_workspace
+from alcon.world.traversability import main_component, traversable_mask
+from alcon.world.workspace import Workspace
+
+pytestmark = pytest.mark.slow
+
+APARTMENTS = ("r2v_00043683_0001", "r2v_000b0513_0001", "r2v_0019d40d_0002")
+PLANNERS = ("rf", "nf", "oracle")
+SPEC_COLUMNS = (
+    "episode", "planner", "workspace", "seed",
+    "start_x", "start_y", "start_yaw", "target_id", "target_label", "target_x", "target_y", "pvp_x", "pvp_y",
+    "k_m", "pred_x", "pred_y", "prior_failed", "n_targets",
+    "shortest_m", "path_m", "success", "spl", "soft_spl", "dtg_m", "decisions", "decision_ms_median",
+)
+EPISODE_COLUMNS = [c for c in SPEC_COLUMNS[:18] if c != "planner"] + ["shortest_m"]
+SUMMARY_KEYS = {"alcon_version", "seed", "episodes", "budget", "workspaces", "k_range_m", "prior_failure_rate", "planners", "paired"}
+PLANNER_KEYS = {"n", "spl", "spl_ci95", "success_rate", "soft_spl", "dtg_m", "path_m", "decisions", "decision_ms_median"}
+
+
+def maps(shared_workspaces: Path) -> list[str]:
+    paths = [shared_workspaces / "apartments" / f"{name}.yaml" for name in APARTMENTS]
+    for p in paths:
+        if not p.is_file():
+            pytest.skip(f"{p} is missing")
+    return [str(p) for p in paths]
+
+
+def run_cli(out: Path, workspaces: list[str], *extra: str) -> int:
+    return main(["benchmark", "--workspaces", *workspaces, "--planners", ",".join(PLANNERS),
+                 "--episodes", "4", "--out", str(out), "--quiet", *extra])
+
+
+def one_per_episode(rows: list[dict[str, object]]) -> list[dict[str, object]]:
+    """The episode columns are the same for every planner (checked below): one row per episode."""
+    return list({r["episode"]: r for r in rows}.values())
+
+
+def read_rows(out: Path) -> list[dict[str, object]]:
+    con = sqlite3.connect(out / "episodes.sqlite")
+    con.row_factory = sqlite3.Row
+    try:
+        return [dict(r) for r in con.execute("SELECT * FROM episodes ORDER BY episode, planner")]
+    finally:
+        con.close()
+
+
+def shortest_from_map(ws: Workspace, row: dict[str, object]) -> float | None:
+    """l from the row's start and target and the workspace alone; None when the target is not in it."""
+    tid = int(row["target_id"])  # type: ignore[arg-type]
+    if tid >= len(ws.objects):
+        return None
+    obj = ws.objects[tid]
+    if obj.label != row["target_label"] or obj.center_xy != (row["target_x"], row["target_y"]):
+        return None
+    grid = ws.grid
+    trav = main_component(traversable_mask(grid))
+    cand = np.argwhere(trav)
+    cand = cand[obj.distance_m(grid.cell_to_world(cand)) <= 1.6]
+    box = ws.object_cells(obj)
+    sensor = FovSensor(grid.cells != FREE, grid.resolution_m)
+    seen = sensor.line_of_sight(np.repeat(cand, len(box), axis=0), np.tile(box, (len(cand), 1)))
+    region = cand[seen.reshape(len(cand), len(box)).any(axis=1)]
+    field = GridGraph.build(trav, grid.resolution_m).field(region)
+    start = grid.world_to_cell(np.array([row["start_x"], row["start_y"]], dtype=float))
+    return float(field.distance_m[start[0], start[1]])
+
+
+@pytest.fixture(scope="module")
+def bench(shared_workspaces: Path, tmp_path_factory: pytest.TempPathFactory):
+    """The default (furnished) benchmark: 4 episodes x 3 planners on 3 apartments."""
+    workspaces = maps(shared_workspaces)
+    out = tmp_path_factory.mktemp("bench") / "out"
+    code = run_cli(out, workspaces)
+    return code, out, workspaces
+
+
+@pytest.fixture(scope="module")
+def bench_plain(shared_workspaces: Path, tmp_path_factory: pytest.TempPathFactory):
+    """The same benchmark on the maps as they are (``--no-furnish``)."""
+    workspaces = maps(shared_workspaces)
+    out = tmp_path_factory.mktemp("bench_plain") / "out"
+    code = run_cli(out, workspaces, "--no-furnish")
+    return code, out, workspaces
+
+
+def test_benchmark_writes_its_three_outputs(bench) -> None:
+    code, out, _ = bench
+    assert code == 0
+    assert {"summary.json", "episodes.sqlite", "report.md"} <= {p.name for p in out.iterdir()}
+
+
+def test_summary_json_follows_the_schema(bench) -> None:
+    _, out, workspaces = bench
+    s = json.loads((out / "summary.json").read_text())
+    assert SUMMARY_KEYS <= set(s)
+    assert s["seed"] == 0 and s["episodes"] == 4
+    assert s["budget"] == {"decisions": 60, "path_m": 150}
+    assert s["workspaces"] == workspaces
+    assert s["k_range_m"] == [0.5, 6.0] and s["prior_failure_rate"] == 0.0
+    assert isinstance(s["alcon_version"], str)
+    assert list(s["planners"]) == list(PLANNERS)
+    for p in s["planners"].values():
+        assert PLANNER_KEYS <= set(p)
+        assert p["n"] == 4
+        assert len(p["spl_ci95"]) == 2 and p["spl_ci95"][0] <= p["spl"] <= p["spl_ci95"][1]
+    assert set(s["paired"]) == {"nf-rf", "oracle-rf", "oracle-nf"}
+    for p in s["paired"].values():
+        assert {"delta_spl", "ci95"} <= set(p) and len(p["ci95"]) == 2
+
+
+def test_sqlite_has_one_row_per_episode_and_planner(bench) -> None:
+    _, out, workspaces = bench
+    rows = read_rows(out)
+    assert len(rows) == 12
+    assert set(SPEC_COLUMNS) <= set(rows[0])
+    assert {(r["episode"], r["planner"]) for r in rows} == {(e, p) for e in range(4) for p in PLANNERS}
+    for r in rows:
+        assert r["workspace"] in workspaces
+        assert r["seed"] == 0 and r["n_targets"] == 1 and r["prior_failed"] == 0
+        assert 0.5 <= r["k_m"] <= 6.0
+        assert 4.0 - 1e-9 <= r["shortest_m"] <= 30.0 + 1e-9
+        assert r["success"] in (0, 1)
+        assert r["spl"] == pytest.approx(r["success"] * r["shortest_m"] / max(r["path_m"], r["shortest_m"]))
+        assert r["decisions"] <= 60 and r["path_m"] <= 150.0 + 0.5
+    # Identical episodes for every planner.
+    for e in range(4):
+        same = [tuple(r[c] for c in EPISODE_COLUMNS) for r in rows if r["episode"] == e]
+        assert len(set(same)) == 1
+
+
+def test_summary_agrees_with_the_rows(bench) -> None:
+    _, out, _ = bench
+    s = json.loads((out / "summary.json").read_text())
+    rows = read_rows(out)
+    spl = {p: [r["spl"] for r in sorted((r for r in rows if r["planner"] == p), key=lambda r: r["episode"])] for p in PLANNERS}
+    for p in PLANNERS:
+        mine = [r for r in rows if r["planner"] == p]
+        assert s["planners"][p]["spl"] == pytest.approx(np.mean(spl[p]))
+        assert s["planners"][p]["success_rate"] == pytest.approx(np.mean([r["success"] for r in mine]))
+        assert s["planners"][p]["path_m"] == pytest.approx(np.mean([r["path_m"] for r in mine]))
+    assert s["paired"]["oracle-rf"]["delta_spl"] == pytest.approx(np.mean(np.subtract(spl["oracle"], spl["rf"])))
+    assert s["paired"]["nf-rf"]["delta_spl"] == pytest.approx(np.mean(np.subtract(spl["nf"], spl["rf"])))
+
+
+def test_report_has_the_table_and_the_budget(bench) -> None:
+    _, out, _ = bench
+    text = (out / "report.md").read_text()
+    s = json.loads((out / "summary.json").read_text())
+    assert "| planner | n | SPL |" in text
+    for p in PLANNERS:
+        line = next(line for line in text.splitlines() if line.startswith(f"| {p} |"))
+        assert f"| {s['planners'][p]['spl']:.3f} |" in line
+    assert "**Budget:** at most 60 subgoal decisions or 150.0 m of path per episode" in text
+    assert "| nf-rf |" in text and "| oracle-nf |" in text
+
+
+@pytest.mark.xfail(
+    reason="BUG (SPEC §13 'DIR/report.md plus PNG figures'): report.py imports alcon.eval.figures, "
+    "which does not exist; the ImportError is swallowed, so no figure is ever written",
+    strict=True,
+)
+def test_report_comes_with_png_figures(bench) -> None:
+    _, out, _ = bench
+    pngs = sorted(p.name for p in out.glob("*.png"))
+    assert pngs, "no PNG figure next to report.md"
+    text = (out / "report.md").read_text()
+    assert all(f"({name})" in text for name in pngs)
+
+
+def test_benchmark_prints_the_table_and_the_budget(shared_workspaces: Path, tmp_path: Path, capsys) -> None:
+    workspaces = maps(shared_workspaces)[:1]
+    out = tmp_path / "out"
+    assert main(["benchmark", "--workspaces", *workspaces, "--planners", "nf", "--episodes", "1",
+                 "--out", str(out), "--quiet", "--no-furnish"]) == 0
+    printed = capsys.readouterr().out
+    assert "| planner | n | SPL |" in printed and "\n| nf | 1 |" in printed
+    assert "budget: 60 decisions or 150.0 m per episode" in printed
+
+
+def test_shortest_is_recomputable_from_the_plain_maps(bench_plain) -> None:
+    code, out, _ = bench_plain
+    assert code == 0
+    rows = read_rows(out)
+    assert len(rows) == 12
+    for r in one_per_episode(rows):
+        got = shortest_from_map(load_workspace(str(r["workspace"])), r)
+        assert got == pytest.approx(r["shortest_m"], abs=1e-6)
+
+
+def test_furnished_shortest_is_recomputable_with_the_furnish_seed(bench) -> None:
+    """Today's recipe: the furnish seed lives only in summary.json; the map plus that seed give l."""
+    _, out, _ = bench
+    seed = json.loads((out / "summary.json").read_text())["furnish"]["seed"]
+    for r in one_per_episode(read_rows(out)):
+        got = shortest_from_map(open_workspace(str(r["workspace"]), seed), r)
+        assert got == pytest.approx(r["shortest_m"], abs=1e-6)
+
+
+@pytest.mark.xfail(
+    reason="BUG (SPEC §13 'recompute l from these and the map alone'): real maps are furnished by "
+    "default, the target is often a furniture object that is not in the map's semantics file and "
+    "furniture changes traversability; episodes.sqlite records neither the furnish seed nor the target box",
+    strict=True,
+)
+def test_furnished_shortest_is_recomputable_from_the_map_alone(bench) -> None:
+    _, out, _ = bench
+    for r in one_per_episode(read_rows(out)):
+        got = shortest_from_map(load_workspace(str(r["workspace"])), r)
+        assert got is not None, f"episode {r['episode']}: target {r['target_id']} ({r['target_label']}) is not in the map"
+        assert got == pytest.approx(r["shortest_m"], abs=1e-6)
+
+
+# ------------------------------------------------------------------------------------------
+# Refusals: exit code 2, one line on stderr, nothing written
+
+
+def refused(capsys, out: Path, argv: list[str]) -> str:
+    code = main(argv)
+    err = capsys.readouterr().err
+    assert code == 2
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, err
+    assert lines[0].startswith("alcon: error: ")
+    assert not out.exists() or not any(out.iterdir())
+    return lines[0]
+
+
+def test_missing_map_file_is_refused(tmp_path: Path, capsys) -> None:
+    out = tmp_path / "out"
+    missing = tmp_path / "nowhere" / "gone.yaml"
+    line = refused(capsys, out, ["benchmark", "--workspaces", str(missing), "--episodes", "1", "--out", str(out)])
+    assert str(missing) in line
+
+
+def test_map_with_a_missing_image_is_refused_before_any_output(shared_workspaces: Path, tmp_path: Path, capsys) -> None:
+    good = maps(shared_workspaces)
+    lone = tmp_path / "maps" / Path(good[0]).name
+    lone.parent.mkdir()
+    lone.write_text(Path(good[0]).read_text())  # the YAML without its PGM
+    out = tmp_path / "out"
+    line = refused(capsys, out, ["benchmark", "--workspaces", good[1], str(lone), "--episodes", "1", "--out", str(out)])
+    assert lone.stem + ".pgm" in line
+
+
+def test_unknown_planner_is_refused(tmp_path: Path, capsys) -> None:
+    out = tmp_path / "out"
+    line = refused(capsys, out, ["benchmark", "--planners", "rf,teleport", "--episodes", "1", "--out", str(out)])
+    assert "teleport" in line
+
+
+@pytest.mark.parametrize(
+    ("args", "word"),
+    [
+        (["--k-min", "-1"], "k-min"),
+        (["--k-min", "3", "--k-max", "2"], "k-max"),
+        (["--prior-failure-rate", "1.5"], "prior-failure-rate"),
+        (["--episodes", "0"], "episodes"),
+        (["--targets", "0"], "targets"),
+    ],
+)
+def test_bad_numbers_are_refused(tmp_path: Path, capsys, args: list[str], word: str) -> None:
+    out = tmp_path / "out"
+    line = refused(capsys, out, ["benchmark", *args, "--out", str(out)])
+    assert word in line

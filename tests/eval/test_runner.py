@@ -1,0 +1,175 @@
+"""``run_episode`` on a hand-made map written to disk (SPEC §4, §5, §13).
+
+The map is a 1.2 m x 10 m corridor (12 x 100 cells, one-cell wall) with a refrigerator in its
+east end (cells rows 4..7, cols 95..98). The success region is every traversable cell in column
+>= 79, so from a start in column c the shortest distance is (79 - c) * 0.1 m.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from alcon.eval.runner import RunConfig, episode_spec, run_episode
+from alcon.eval.store import NAMES
+from alcon.sim.episodes import EpisodeConfig
+from alcon.sim.sensor import FovSensor
+from alcon.world.geodesic import GridGraph
+from alcon.world.grid import FREE, OCCUPIED, Grid
+from alcon.world.loader import load_workspace
+from alcon.world.map_io import grid_to_rosmap, write_ros_map
+from alcon.world.traversability import main_component, traversable_mask
+
+SPEC_COLUMNS = (
+    "episode", "planner", "workspace", "seed",
+    "start_x", "start_y", "start_yaw", "target_id", "target_label", "target_x", "target_y", "pvp_x", "pvp_y",
+    "k_m", "pred_x", "pred_y", "prior_failed", "n_targets",
+    "shortest_m", "path_m", "success", "spl", "soft_spl", "dtg_m", "decisions", "decision_ms_median",
+)
+
+
+def write_corridor(folder: Path) -> Path:
+    cells = np.full((12, 100), FREE, dtype=np.uint8)
+    cells[0, :] = cells[-1, :] = OCCUPIED
+    cells[:, 0] = cells[:, -1] = OCCUPIED
+    cells[4:8, 95:99] = OCCUPIED
+    yaml = folder / "corridor.yaml"
+    write_ros_map(grid_to_rosmap(Grid.from_cells(cells)), yaml)
+    sidecar = {
+        "format": "alcon.semantics/1", "map": "corridor.yaml", "source": "hand made", "rooms": [], "room_image": None,
+        "objects": [{"id": 0, "label": "refrigerator", "center": [9.7, 0.6], "size": [0.4, 0.4], "solid": True}],
+    }
+    (folder / "corridor.semantics.json").write_text(json.dumps(sidecar))
+    return yaml
+
+
+@pytest.fixture(scope="module")
+def run_config(tmp_path_factory: pytest.TempPathFactory) -> RunConfig:
+    yaml = write_corridor(tmp_path_factory.mktemp("corridor"))
+    episode = EpisodeConfig(min_start_distance_m=4.0, max_start_distance_m=6.0, k_min_m=0.5, k_max_m=2.0)
+    return RunConfig((str(yaml),), seed=5, episode=episode, furnish_seed=None)
+
+
+def recompute_shortest(row: dict[str, object]) -> float:
+    """l from the row's start and the map alone: true traversable grid, success region, Dijkstra."""
+    ws = load_workspace(str(row["workspace"]))
+    grid = ws.grid
+    obj = ws.objects[int(row["target_id"])]  # type: ignore[arg-type]
+    assert obj.label == row["target_label"] and obj.center_xy == (row["target_x"], row["target_y"])
+    trav = main_component(traversable_mask(grid))
+    cand = np.argwhere(trav)
+    cand = cand[obj.distance_m(grid.cell_to_world(cand)) <= 1.6]
+    box = ws.object_cells(obj)
+    sensor = FovSensor(grid.cells != FREE, grid.resolution_m)
+    seen = sensor.line_of_sight(np.repeat(cand, len(box), axis=0), np.tile(box, (len(cand), 1)))
+    region = cand[seen.reshape(len(cand), len(box)).any(axis=1)]
+    field = GridGraph.build(trav, grid.resolution_m).field(region)
+    start = grid.world_to_cell(np.array([row["start_x"], row["start_y"]], dtype=float))
+    return float(field.distance_m[start[0], start[1]])
+
+
+def test_episode_spec_is_deterministic(run_config: RunConfig) -> None:
+    a, b = episode_spec(run_config, 0), episode_spec(run_config, 0)
+    assert a is not None and a == b
+    c = episode_spec(run_config, 1)
+    assert c is not None and c != a
+    assert (a.episode, a.seed, c.episode) == (0, 5, 1)
+
+
+@pytest.fixture(scope="module")
+def oracle_run(run_config: RunConfig):
+    spec = episode_spec(run_config, 0)
+    assert spec is not None
+    calls = []
+    row = run_episode(run_config, spec, "oracle", trace=lambda sim, d, g: calls.append((sim, g)))
+    return spec, row, calls
+
+
+def test_row_has_every_spec_column(oracle_run) -> None:
+    _, row, _ = oracle_run
+    assert set(SPEC_COLUMNS) <= set(row)
+    assert set(SPEC_COLUMNS) <= set(NAMES)
+    json.dumps(row)
+
+
+def test_oracle_succeeds_and_the_row_is_consistent(oracle_run, run_config: RunConfig) -> None:
+    spec, row, _ = oracle_run
+    assert row["success"] == 1
+    assert row["planner"] == "oracle" and row["episode"] == 0 and row["seed"] == 5
+    assert row["workspace"] == run_config.workspaces[0]
+    assert (row["target_id"], row["target_label"], row["target_x"], row["target_y"]) == (0, "refrigerator", 9.7, 0.6)
+    assert row["n_targets"] == 1 and row["prior_failed"] == 0
+    assert 0.5 <= row["k_m"] <= 2.0
+    assert math.dist((row["pred_x"], row["pred_y"]), (row["pvp_x"], row["pvp_y"])) <= row["k_m"] + 1e-9
+    assert row["dtg_m"] == 0.0
+    assert row["path_m"] >= row["shortest_m"] - 1e-9
+    assert row["spl"] == pytest.approx(row["shortest_m"] / row["path_m"])
+    assert row["soft_spl"] == pytest.approx(row["spl"])
+    assert 1 <= row["decisions"] <= 60
+    assert row["decision_ms_median"] >= 0.0
+    assert (row["start_x"], row["start_y"]) == spec.start_xy and row["start_yaw"] == spec.start_yaw
+
+
+def test_shortest_is_recomputable_from_the_row_and_the_map(oracle_run) -> None:
+    _, row, _ = oracle_run
+    start_col = int(row["start_x"] / 0.1)
+    assert row["shortest_m"] == pytest.approx((79 - start_col) * 0.1)  # by hand
+    assert 4.0 - 1e-9 <= row["shortest_m"] <= 6.0 + 1e-9
+    assert recompute_shortest(row) == pytest.approx(row["shortest_m"], abs=1e-9)
+
+
+def test_path_is_the_length_of_the_driven_trajectory(oracle_run) -> None:
+    _, row, calls = oracle_run
+    sim = calls[-1][0]
+    steps = np.diff(np.asarray(sim.trajectory), axis=0)
+    assert np.abs(steps).max() == 1  # cell by cell
+    assert row["path_m"] == pytest.approx(float(np.hypot(steps[:, 0], steps[:, 1]).sum() * 0.1))
+    # One trace call per decision, plus the final state.
+    assert len(calls) == row["decisions"] + 1
+    assert calls[-1][1] is None
+    # The episode ended where the target was recognised: within 1.6 m of the box.
+    box = sim.scene.workspace.objects[0]
+    assert box.distance_m(sim.world_xy) <= 1.6
+
+
+def test_every_planner_runs_the_same_episode(run_config: RunConfig) -> None:
+    spec = episode_spec(run_config, 2)
+    assert spec is not None
+    rows = {p: run_episode(run_config, spec, p) for p in ("rf", "nf", "oracle")}
+    episode_cols = [c for c in SPEC_COLUMNS[:18] if c != "planner"] + ["shortest_m"]
+    for p in ("nf", "oracle"):
+        assert {c: rows[p][c] for c in episode_cols} == {c: rows["rf"][c] for c in episode_cols}
+    for r in rows.values():
+        assert r["success"] == 1  # a 10 m corridor: every planner finds the fridge
+        assert r["spl"] == pytest.approx(r["shortest_m"] / max(r["path_m"], r["shortest_m"]))
+
+
+def test_runs_are_reproducible(run_config: RunConfig) -> None:
+    spec = episode_spec(run_config, 1)
+    assert spec is not None
+    a = run_episode(run_config, spec, "rf")
+    b = run_episode(run_config, spec, "rf")
+    a.pop("decision_ms_median"), b.pop("decision_ms_median")
+    assert a == b
+
+
+def test_a_failed_episode_reports_distance_to_goal_and_soft_spl(run_config: RunConfig) -> None:
+    tight = RunConfig(run_config.workspaces, run_config.seed,
+                      EpisodeConfig(min_start_distance_m=4.0, max_start_distance_m=6.0, max_decisions=1),
+                      furnish_seed=None)
+    spec = episode_spec(tight, 0)
+    assert spec is not None
+    calls = []
+    row = run_episode(tight, spec, "rf", trace=lambda sim, d, g: calls.append(sim))
+    assert row["decisions"] == 1
+    assert row["success"] == 0 and row["spl"] == 0.0
+    end = calls[-1].cell
+    # DTG by hand: the distance from the final cell to column 79 (it stays west of the region).
+    assert end[1] < 79
+    assert row["dtg_m"] == pytest.approx((79 - end[1]) * 0.1)
+    expected = max(0.0, 1 - row["dtg_m"] / row["shortest_m"]) * row["shortest_m"] / max(row["path_m"], row["shortest_m"])
+    assert row["soft_spl"] == pytest.approx(expected)

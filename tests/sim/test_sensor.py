@@ -1,0 +1,160 @@
+"""The 3.2 m / 40 degree field of view with line of sight (SPEC §3, paper)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from alcon.sim.sensor import FovConfig, FovSensor
+
+RES = 0.1
+SECTOR_M2 = math.pi * 3.2**2 * 40 / 360  # 3.5744 m²
+CENTRE = (50, 50)
+
+
+def empty_sensor(size: int = 101) -> FovSensor:
+    return FovSensor(np.zeros((size, size), dtype=bool), RES)
+
+
+def as_set(cells: np.ndarray) -> set[tuple[int, int]]:
+    return {(int(r), int(c)) for r, c in cells}
+
+
+def test_sector_area_matches_the_formula() -> None:
+    assert SECTOR_M2 == pytest.approx(3.574434, abs=1e-6)
+
+
+@pytest.mark.parametrize(
+    "yaw",
+    [0.0, math.pi / 4, math.pi / 2, 3 * math.pi / 4, math.pi, -3 * math.pi / 4, -math.pi / 2, -math.pi / 4, 0.3, 1.0, 2.5, -1.2],
+)
+def test_footprint_on_an_empty_grid_is_the_sector_area(yaw: float) -> None:
+    """Within 1.5% at these headings (cell counting at a few others is up to 4% off, see below)."""
+    cells = empty_sensor().visible_cells(CENTRE, yaw)
+    area = len(cells) * RES**2
+    assert area == pytest.approx(SECTOR_M2, rel=0.015)
+    assert len(np.unique(cells, axis=0)) == len(cells), "no duplicate cells"
+    assert CENTRE in as_set(cells)
+
+
+def test_footprint_averaged_over_headings_is_the_sector_area() -> None:
+    sensor = empty_sensor()
+    counts = [len(sensor.visible_cells(CENTRE, 2 * math.pi * k / 72)) for k in range(72)]
+    assert np.mean(counts) * RES**2 == pytest.approx(SECTOR_M2, rel=0.015)
+    # Lattice noise only: every heading stays within 5%.
+    assert min(counts) * RES**2 > 0.95 * SECTOR_M2 and max(counts) * RES**2 < 1.05 * SECTOR_M2
+
+
+@pytest.mark.parametrize("yaw", [0.0, math.pi / 4, 2.0, -math.pi / 2])
+def test_visible_cells_lie_in_the_sector(yaw: float) -> None:
+    cells = empty_sensor().visible_cells(CENTRE, yaw)
+    d = cells - np.array(CENTRE)
+    dist_m = np.hypot(d[:, 0], d[:, 1]) * RES
+    assert dist_m.max() <= 3.2 + 1e-9, "nothing beyond 3.2 m"
+    away = (d != 0).any(axis=1)
+    # Rows are +y and columns +x, so the bearing of an offset is atan2(drow, dcol).
+    bearing = np.arctan2(d[away, 0], d[away, 1])
+    off = np.abs((bearing - yaw + math.pi) % (2 * math.pi) - math.pi)
+    assert off.max() <= math.radians(20) + 1e-9
+
+
+def test_heading_zero_faces_plus_x_and_half_pi_faces_plus_y() -> None:
+    sensor = empty_sensor()
+    east = as_set(sensor.visible_cells(CENTRE, 0.0))
+    north = as_set(sensor.visible_cells(CENTRE, math.pi / 2))
+    assert (50, 82) in east and (50, 18) not in east  # 3.2 m along +x (column + 32)
+    assert (82, 50) in north and (18, 50) not in north  # 3.2 m along +y (row + 32)
+    assert (50, 83) not in east  # 3.3 m: out of range
+
+
+def sector_cells(centre: tuple[int, int], yaw: float, range_cells: int = 32, fov_deg: float = 40.0) -> set[tuple[int, int]]:
+    """Cell centres inside the sector, by brute force: the robot's cell plus every offset within range and angle."""
+    want = {centre}
+    for dr in range(-range_cells, range_cells + 1):
+        for dc in range(-range_cells, range_cells + 1):
+            bearing_off = abs((math.atan2(dr, dc) - yaw + math.pi) % (2 * math.pi) - math.pi)
+            if (dr or dc) and math.hypot(dr, dc) <= range_cells + 1e-9 and bearing_off <= math.radians(fov_deg / 2) + 1e-9:
+                want.add((centre[0] + dr, centre[1] + dc))
+    return want
+
+
+@pytest.mark.parametrize("yaw", [0.0, 2.0, -math.pi / 4])
+def test_every_cell_of_the_sector_is_seen_on_an_empty_grid(yaw: float) -> None:
+    got = as_set(empty_sensor().visible_cells(CENTRE, yaw))
+    assert got == sector_cells(CENTRE, yaw)
+
+
+def test_an_occupied_cell_is_seen_and_casts_a_shadow() -> None:
+    opaque = np.zeros((101, 101), dtype=bool)
+    opaque[50, 60] = True  # 1 m ahead on the heading
+    seen = as_set(FovSensor(opaque, RES).visible_cells(CENTRE, 0.0))
+    assert (50, 60) in seen, "the obstacle itself is visible"
+    assert (50, 59) in seen
+    for col in range(61, 83):
+        assert (50, col) not in seen, f"(50, {col}) lies straight behind the obstacle"
+    # Far off the shadow's axis: still visible.
+    assert (56, 80) in seen and (44, 80) in seen
+    # The shadow widens with distance: 1.1 m away it is one cell wide, 2.0 m away three.
+    assert (49, 61) in seen and (51, 61) in seen
+    assert (49, 70) not in seen and (51, 70) not in seen
+
+
+def test_cells_outside_the_map_are_never_returned() -> None:
+    sensor = FovSensor(np.zeros((20, 20), dtype=bool), RES)
+    cells = sensor.visible_cells((10, 10), 0.0)
+    assert cells[:, 0].min() >= 0 and cells[:, 1].max() <= 19
+    # Columns 11..19 along row 10 are visible, the map edge ends the view.
+    assert {(10, c) for c in range(10, 20)} <= as_set(cells)
+
+
+def test_line_of_sight_agrees_with_visible_cells() -> None:
+    rng = np.random.default_rng(7)
+    opaque = rng.random((61, 61)) < 0.08
+    opaque[30, 30] = False
+    sensor = FovSensor(opaque, RES)
+    for yaw in (0.0, 1.0, math.pi / 4, -2.5):
+        seen = as_set(sensor.visible_cells((30, 30), yaw))
+        # Every cell of the sector (ignoring occlusion), asked with line_of_sight.
+        sector = as_set(FovSensor(np.zeros_like(opaque), RES).visible_cells((30, 30), yaw)) - {(30, 30)}
+        to = np.array(sorted(sector))
+        los = sensor.line_of_sight(np.tile([30, 30], (len(to), 1)), to)
+        assert {tuple(c) for c, v in zip(to.tolist(), los) if v} == seen - {(30, 30)}
+        assert 0 < los.sum() < len(to)  # the random obstacles hide some cells, not all
+
+
+def test_line_of_sight_ignores_heading_but_not_range() -> None:
+    sensor = empty_sensor()
+    frm = np.array([[50, 50]] * 4)
+    to = np.array([[50, 18], [82, 50], [50, 83], [73, 73]])  # behind, aside, 3.3 m, 3.25 m
+    assert sensor.line_of_sight(frm, to).tolist() == [True, True, False, False]
+
+
+def test_a_wall_hides_the_room_behind_it() -> None:
+    opaque = np.zeros((101, 101), dtype=bool)
+    opaque[:, 55] = True
+    cells = FovSensor(opaque, RES).visible_cells(CENTRE, 0.0)
+    assert cells[:, 1].max() == 55
+    assert (50, 55) in as_set(cells)
+
+
+def test_range_and_angle_are_configurable() -> None:
+    sensor = FovSensor(np.zeros((61, 61), dtype=bool), RES, FovConfig(range_m=2.0, fov_deg=90.0))
+    cells = sensor.visible_cells((30, 30), 0.3)
+    assert as_set(cells) == sector_cells((30, 30), 0.3, range_cells=20, fov_deg=90.0)
+    assert len(cells) * RES**2 == pytest.approx(math.pi * 2.0**2 / 4, rel=0.015)
+
+
+@pytest.mark.xfail(
+    reason="BUG: rays leak through a one-cell, 8-connected diagonal wall at its corners "
+    "(sensor samples only the cell nearest each sample, never the two cells beside a corner)",
+    strict=True,
+)
+def test_a_diagonal_wall_blocks_sight() -> None:
+    rows, cols = np.mgrid[0:60, 0:60]
+    opaque = (rows + cols) == 41  # an anti-diagonal wall, 8-connected
+    sensor = FovSensor(opaque, RES)
+    seen = sensor.visible_cells((10, 10), math.pi / 4)
+    beyond = seen[(seen[:, 0] + seen[:, 1]) > 41]
+    assert len(beyond) == 0, f"{len(beyond)} cells seen through the wall, e.g. {beyond[:3].tolist()}"
