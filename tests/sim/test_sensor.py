@@ -146,11 +146,6 @@ def test_range_and_angle_are_configurable() -> None:
     assert len(cells) * RES**2 == pytest.approx(math.pi * 2.0**2 / 4, rel=0.015)
 
 
-@pytest.mark.xfail(
-    reason="BUG: rays leak through a one-cell, 8-connected diagonal wall at its corners "
-    "(sensor samples only the cell nearest each sample, never the two cells beside a corner)",
-    strict=True,
-)
 def test_a_diagonal_wall_blocks_sight() -> None:
     rows, cols = np.mgrid[0:60, 0:60]
     opaque = (rows + cols) == 41  # an anti-diagonal wall, 8-connected

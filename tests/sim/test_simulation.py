@@ -204,11 +204,6 @@ def test_observation_carries_the_robots_own_knowledge() -> None:
     assert obs.decision == 0
 
 
-@pytest.mark.xfail(
-    reason="BUG: follow() resets the distance since the last view to 0 instead of carrying the "
-    "remainder, so 0.1 m steps observe every 0.3 m, not every 0.25 m (SPEC §3: 12 views in 3 m)",
-    strict=True,
-)
 def test_views_come_every_quarter_metre() -> None:
     scene = open_room(81)
     sim = sim_at(scene, (40, 10))

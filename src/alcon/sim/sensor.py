@@ -28,6 +28,22 @@ class FovConfig:
     """Line-of-sight samples per cell of ray length."""
 
 
+def _changes(cells: NDArray[np.int16]) -> NDArray[np.bool_]:
+    """Samples that differ from the previous one along each ray (repeats add nothing)."""
+    out = np.ones(cells.shape[:2], dtype=bool)
+    out[:, 1:] = (cells[:, 1:] != cells[:, :-1]).any(axis=-1)
+    return out
+
+
+def _compact(cells: NDArray[np.int16], keep: NDArray[np.bool_]) -> NDArray[np.int16]:
+    """Per ray, the kept samples in order, padded with the robot's own cell (0, 0)."""
+    width = max(int(keep.sum(axis=1).max()), 1)
+    order = np.argsort(~keep, axis=1, kind="stable")[:, :width]
+    out = np.take_along_axis(cells, order[..., None], axis=1)
+    out[~np.take_along_axis(keep, order, axis=1)] = 0
+    return out
+
+
 class FovSensor:
     """Line-of-sight sector visibility on a fixed opacity grid."""
 
@@ -48,9 +64,17 @@ class FovSensor:
         t = (np.arange(1, n_samples + 1) / (n_samples + 1))[None, :, None]
         points = self._offsets[:, None, :] * t
         sample_cells = np.floor(points + 0.5).astype(np.int16)
+        # Where consecutive samples change row and column at once, the ray slips between two
+        # corner-touching cells: it is blocked if both are opaque (a one-cell diagonal wall).
+        prev = np.concatenate([np.zeros_like(sample_cells[:, :1]), sample_cells[:, :-1]], axis=1)
+        diagonal = (prev != sample_cells).all(axis=-1)
+        side_a = np.stack([prev[..., 0], sample_cells[..., 1]], axis=-1)
+        side_b = np.stack([sample_cells[..., 0], prev[..., 1]], axis=-1)
         is_end = (sample_cells == self._offsets[:, None, :]).all(axis=-1)
-        sample_cells[is_end] = 0  # the robot's own cell: never opaque for a placed robot
-        self._samples = sample_cells
+        sample_cells[is_end] = 0  # the end cell itself may be opaque: it is what is seen
+        self._samples = _compact(sample_cells, _changes(sample_cells))
+        self._side_a = _compact(side_a, diagonal)
+        self._side_b = _compact(side_b, diagonal)
         self._reach = reach
         self._offset_index = np.full((2 * reach + 1, 2 * reach + 1), -1, dtype=np.int64)
         self._offset_index[self._offsets[:, 0] + reach, self._offsets[:, 1] + reach] = np.arange(len(self._offsets))
@@ -65,10 +89,15 @@ class FovSensor:
         out = np.zeros(len(d), dtype=bool)
         if ok.any():
             base = np.asarray(from_cells, dtype=np.int64)[ok] + self._pad
-            samples = self._samples[idx[ok]]
-            blocked = self._opaque[samples[..., 0] + base[:, None, 0], samples[..., 1] + base[:, None, 1]].any(axis=1)
-            out[ok] = ~blocked
+            out[ok] = ~self._blocked(idx[ok], base[:, None, 0], base[:, None, 1])
         return out
+
+    def _blocked(self, idx: NDArray[np.int64], r0: object, c0: object) -> NDArray[np.bool_]:
+        """Whether the rays of offsets ``idx`` from padded cell(s) ``(r0, c0)`` hit an opaque cell."""
+        def opaque(cells: NDArray[np.int16]) -> NDArray[np.bool_]:
+            return self._opaque[cells[..., 0] + r0, cells[..., 1] + c0]
+
+        return opaque(self._samples[idx]).any(axis=1) | (opaque(self._side_a[idx]) & opaque(self._side_b[idx])).any(axis=1)
 
     def visible_cells(self, cell: tuple[int, int], yaw_rad: float) -> NDArray[np.int64]:
         """``(n, 2)`` cells seen from the centre of ``cell`` facing ``yaw_rad`` (robot cell included)."""
@@ -76,8 +105,7 @@ class FovSensor:
         delta = np.abs((self._angles - yaw_rad + math.pi) % (2 * math.pi) - math.pi)
         in_sector = np.flatnonzero(delta <= half + 1e-9)
         r0, c0 = int(cell[0]) + self._pad, int(cell[1]) + self._pad
-        samples = self._samples[in_sector]
-        blocked = self._opaque[samples[..., 0] + r0, samples[..., 1] + c0].any(axis=1)
+        blocked = self._blocked(in_sector, r0, c0)
         seen = self._offsets[in_sector[~blocked]] + (r0, c0)
         inside = ~self._opaque_outside(seen)
         seen = seen[inside] - self._pad

@@ -52,7 +52,7 @@ class Simulation:
     @property
     def out_of_budget(self) -> bool:
         c = self.config
-        return self.decisions >= c.max_decisions or self.path_m >= c.max_path_m
+        return self.decisions >= c.max_decisions or self.path_m >= c.max_path_m - 1e-9
 
     @property
     def done(self) -> bool:
@@ -113,11 +113,11 @@ class Simulation:
             if back != self.cell:
                 self.yaw_rad = math.atan2(r - back[0], c - back[1])
             if since_view >= self.config.observe_every_m - 1e-9:
-                since_view = 0.0
+                since_view -= self.config.observe_every_m  # carry the remainder: a view every 0.25 m
                 self.observe()
-                if self.success or self.path_m >= self.config.max_path_m:
+                if self.success or self.path_m >= self.config.max_path_m - 1e-9:
                     return moved
-        if since_view > 0:
+        if since_view > 1e-9:
             self.observe()
         return moved
 
