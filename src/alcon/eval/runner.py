@@ -45,15 +45,10 @@ class RunConfig:
     """Seed of the furnish step for real maps; None turns furnishing off."""
 
 
-@lru_cache(maxsize=4)
+@lru_cache(maxsize=32)
 def scene_for(name: str, furnish_seed: int | None) -> Scene:
-    """Scenes are cached per process: building floors take a second to prepare."""
+    """Scenes are cached per process: a building floor takes seconds to prepare (about 0.2 GB each)."""
     return Scene(open_workspace(name, furnish_seed))
-
-
-@lru_cache(maxsize=64)
-def _goal_field(name: str, furnish_seed: int | None, object_ids: tuple[int, ...]):
-    return scene_for(name, furnish_seed).goal_field(list(object_ids))
 
 
 def episode_spec(config: RunConfig, episode: int) -> EpisodeSpec | None:
@@ -126,8 +121,7 @@ def run_episode(
                 sim.scan()  # the frontier's far side was not covered by one view
     if trace is not None:
         trace(sim, Decision(sim.observation(), blacklist=subgoals), None)
-    field_ = _goal_field(spec.workspace, config.furnish_seed, tuple(spec.object_ids))
-    dtg = float(field_.distance_m[sim.cell])
+    dtg = float(scene.goal_field(spec.object_ids).distance_m[sim.cell])
     if sim.success:
         dtg = 0.0
     return episode_row(spec, planner_name, sim, dtg, times_ms)

@@ -147,10 +147,16 @@ def sample_episode(
 ) -> EpisodeSpec | None:
     """Sample a solvable episode on ``scene``, or None when the scene has none (SPEC §4)."""
     ws = scene.workspace
-    candidates = [o.id for o in ws.objects if len(scene.success_region(o.id)) > 0]
-    if len(candidates) < config.n_targets:
+    # Objects in random order; success regions are computed only until enough targets are found
+    # (a furnished office floor holds hundreds of objects).
+    object_ids: list[int] = []
+    for oid in rng.permutation(len(ws.objects)):
+        if len(scene.success_region(int(oid))) > 0:
+            object_ids.append(int(oid))
+            if len(object_ids) == config.n_targets:
+                break
+    if len(object_ids) < config.n_targets:
         return None
-    object_ids = [int(i) for i in rng.choice(candidates, size=config.n_targets, replace=False)]
     field = scene.goal_field(object_ids)
     d = field.distance_m[scene.traversable]
     starts = np.argwhere(scene.traversable)[(d >= config.min_start_distance_m) & (d <= config.max_start_distance_m)]

@@ -16,6 +16,9 @@ from alcon.world.workspace import Workspace
 SUCCESS_RADIUS_M: float = 1.6
 """Recognition distance for the target instance (paper)."""
 
+GOAL_FIELD_CACHE: int = 16
+"""Goal fields kept per scene (each is one float per cell)."""
+
 GOAL_FIELD_LIMIT_M: float = 250.0
 """Geodesic search radius around goals: max start distance plus the path budget, with margin."""
 
@@ -32,6 +35,7 @@ class Scene:
         self.sensor = FovSensor(self.opaque, workspace.grid.resolution_m, fov)
         self.object_id: NDArray[np.int32] = workspace.object_id_map()
         self._regions: dict[int, NDArray[np.int64]] = {}
+        self._goal_fields: dict[tuple[int, ...], GeodesicField] = {}
 
     @cached_property
     def graph(self) -> GridGraph:
@@ -75,7 +79,16 @@ class Scene:
         return cand
 
     def goal_field(self, object_ids: list[int]) -> GeodesicField:
-        """Geodesic distance to the nearest success region of any of ``object_ids``."""
-        regions = [self.success_region(i) for i in object_ids]
-        sources = np.concatenate(regions) if regions else np.zeros((0, 2), np.int64)
-        return self.graph.field(sources, limit_m=GOAL_FIELD_LIMIT_M)
+        """Geodesic distance to the nearest success region of any of ``object_ids`` (cached).
+
+        The same field gives the start's l when an episode is sampled and every planner's final
+        distance to goal; on a building floor it is the costliest single computation.
+        """
+        key = tuple(sorted(object_ids))
+        if key not in self._goal_fields:
+            regions = [self.success_region(i) for i in key]
+            sources = np.concatenate(regions) if regions else np.zeros((0, 2), np.int64)
+            if len(self._goal_fields) >= GOAL_FIELD_CACHE:
+                self._goal_fields.pop(next(iter(self._goal_fields)))
+            self._goal_fields[key] = self.graph.field(sources, limit_m=GOAL_FIELD_LIMIT_M)
+        return self._goal_fields[key]

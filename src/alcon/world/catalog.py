@@ -23,7 +23,7 @@ def furnish_rng(name: str, furnish_seed: int) -> np.random.Generator:
     return np.random.default_rng([furnish_seed, zlib.crc32(name.encode())])
 
 
-@lru_cache(maxsize=8)
+@lru_cache(maxsize=32)
 def open_workspace(name: str, furnish_seed: int | None = 0) -> Workspace:
     """Load or generate the workspace ``name``; real maps are furnished unless ``furnish_seed`` is None.
 
