@@ -1,4 +1,11 @@
-"""Atomic file output: a reader never sees a half-written file."""
+"""Atomic file output: a reader never sees a half-written file.
+
+A file is written to a temporary name in its own folder (same file system), flushed and fsynced,
+then renamed over the final name with :func:`os.replace`, which is atomic on POSIX and Windows; the
+folder is fsynced too where the platform allows, so the rename survives a power cut. A process
+killed at any point leaves either the old file or the new one, never a mix; at worst a stray
+``.NAME.*.tmp`` is left beside it, which every reader ignores.
+"""
 
 from __future__ import annotations
 
@@ -9,8 +16,33 @@ from pathlib import Path
 from alcon.errors import AlconError
 
 
+def _umask() -> int:
+    # Reading the umask means setting it; a restrictive value in between is the safe direction.
+    mask = os.umask(0o077)
+    os.umask(mask)
+    return mask
+
+
+def _fsync_dir(path: Path) -> None:
+    """Make a rename in ``path`` durable (a no-op where folders cannot be opened, e.g. Windows)."""
+    try:
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_DIRECTORY", 0))
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)
+
+
 def atomic_write_bytes(path: str | Path, data: bytes) -> None:
-    """Write ``data`` to a temporary file beside ``path``, then rename it over ``path``."""
+    """Write ``data`` to a temporary file beside ``path``, then rename it over ``path``.
+
+    The file gets the permissions an ordinary ``open(path, "w")`` would give (``0o666`` less the
+    umask), not :func:`tempfile.mkstemp`'s private ``0o600``.
+    """
     path = Path(path)
     try:
         fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
@@ -19,10 +51,17 @@ def atomic_write_bytes(path: str | Path, data: bytes) -> None:
     try:
         with os.fdopen(fd, "wb") as f:
             f.write(data)
+            f.flush()
+            os.fsync(f.fileno())
+        try:
+            os.chmod(tmp, 0o666 & ~_umask())
+        except OSError:
+            pass
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
+    _fsync_dir(path.parent)
 
 
 def atomic_write_text(path: str | Path, text: str) -> None:
@@ -32,10 +71,12 @@ def atomic_write_text(path: str | Path, text: str) -> None:
 def ensure_writable_dir(path: str | Path) -> Path:
     """Create ``path`` if needed and check that files can be created in it."""
     path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise AlconError("output directory is not writable (it exists and is not a directory)", path)
     try:
         path.mkdir(parents=True, exist_ok=True)
         probe = tempfile.NamedTemporaryFile(dir=path, prefix=".alcon-probe-")
         probe.close()
     except OSError as err:
-        raise AlconError(f"output directory is not writable ({err.strerror})", path) from None
+        raise AlconError(f"output directory is not writable ({err.strerror or err.__class__.__name__})", path) from None
     return path

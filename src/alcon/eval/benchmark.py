@@ -78,10 +78,15 @@ def _serial(run: RunConfig, jobs: Sequence[Job]) -> Iterator[tuple[int, list[dic
 def _process(run: RunConfig, jobs: Sequence[Job], workers: int) -> Iterator[tuple[int, list[dict[str, object]]]]:
     # spawn: safe with torch and threads; workers cache scenes, so start-up is paid once.
     ctx = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
+    pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx)
+    try:
         futures = [pool.submit(run_job, run, job) for job in jobs]
         for fut in as_completed(futures):
             yield fut.result()
+    finally:
+        # On an error or Ctrl-C, drop the queued jobs (their rows would not be stored anyway) and
+        # wait only for the ones in flight, instead of running the whole queue first.
+        pool.shutdown(wait=True, cancel_futures=True)
 
 
 def _jobs(config: BenchmarkConfig, store: EpisodeStore) -> list[Job]:
@@ -122,14 +127,20 @@ def run_benchmark(config: BenchmarkConfig) -> dict[str, object]:
         else:
             raise AlconError(f"unknown backend '{config.backend}'; choose serial, process or ray")
         total = len(jobs)
-        with tqdm(total=total, desc="episodes", unit="ep", disable=not config.progress or total == 0) as bar:
-            for episode, rows in results:
-                if rows:
-                    store.add(rows)
-                else:
-                    skipped.add(episode)
-                    store.set_meta("skipped", json.dumps(sorted(skipped)))
-                bar.update(1)
+        # One transaction per finished job: a kill (even SIGKILL) loses only the jobs in flight.
+        try:
+            with tqdm(total=total, desc="episodes", unit="ep", disable=not config.progress or total == 0) as bar:
+                for episode, rows in results:
+                    if rows:
+                        store.add(rows)
+                    else:
+                        skipped.add(episode)
+                        store.set_meta("skipped", json.dumps(sorted(skipped)))
+                    bar.update(1)
+        finally:
+            close = getattr(results, "close", None)
+            if close is not None:  # stop a backend's workers now, not at garbage collection
+                close()
         rows = store.rows()
     finally:
         store.close()
@@ -150,6 +161,8 @@ def run_benchmark(config: BenchmarkConfig) -> dict[str, object]:
         "skipped_episodes": len(skipped),
     }
     summary = build_summary(header, config.planners, rows)
+    # Both outputs are written to a temporary file and renamed into place (alcon._io): a kill
+    # leaves the previous file or the new one, never part of one.
     atomic_write_text(out / "summary.json", json.dumps(summary, indent=1) + "\n")
     write_report(out, summary, rows)
     return summary
