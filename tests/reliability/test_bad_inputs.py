@@ -333,12 +333,8 @@ def test_unreachable_workspace_beside_a_good_one(capsys: pytest.CaptureFixture[s
         assert {w for (w,) in db.execute("SELECT workspace FROM episodes")} == {str(good_map)}
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="with every episode skipped the metrics are NaN and json.dumps writes the non-JSON token "
-    "NaN; fix in alcon/eval/summary.py (write null for n = 0; see the report's patch)",
-)
 def test_summary_is_strict_json_when_every_episode_is_skipped(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+    """No episode ran, so the metrics are undefined: null in summary.json, not the non-JSON NaN."""
     yaml_path = _enclosed_target_map(tmp_path / "m")
     out = tmp_path / "out"
     with pytest.warns(UserWarning):
@@ -348,7 +344,9 @@ def test_summary_is_strict_json_when_every_episode_is_skipped(capsys: pytest.Cap
     def refuse(token: str) -> None:
         raise ValueError(f"non-standard JSON token {token}")
 
-    json.loads((out / "summary.json").read_text(), parse_constant=refuse)
+    summary = json.loads((out / "summary.json").read_text(), parse_constant=refuse)
+    rf = summary["planners"]["rf"]
+    assert rf["n"] == 0 and rf["spl"] is None and rf["spl_ci95"] == [None, None]
 
 
 # --------------------------------------------------------------------------------------------------

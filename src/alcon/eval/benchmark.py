@@ -9,6 +9,7 @@ the jobs in flight, and ``--resume`` runs only the (episode, planner) pairs that
 from __future__ import annotations
 
 import json
+import math
 import multiprocessing
 import warnings
 from collections.abc import Iterator, Sequence
@@ -62,6 +63,22 @@ def run_job(run: RunConfig, job: Job) -> tuple[int, list[dict[str, object]]]:
     if spec is None:
         return episode, []
     return episode, [run_episode(run, spec, p) for p in planners]
+
+
+def _strict_json(value: object) -> object:
+    """``value`` with NaN and infinities as None, so that ``summary.json`` is standard JSON.
+
+    A planner with no episode (every episode skipped) has NaN metrics; ``json.dumps`` would write
+    the token ``NaN``, which strict JSON readers (``jq``, JavaScript, ``json.loads`` with
+    ``parse_constant``) refuse.
+    """
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {k: _strict_json(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_strict_json(v) for v in value]
+    return value
 
 
 def _fingerprint(config: BenchmarkConfig) -> str:
@@ -163,6 +180,6 @@ def run_benchmark(config: BenchmarkConfig) -> dict[str, object]:
     summary = build_summary(header, config.planners, rows)
     # Both outputs are written to a temporary file and renamed into place (alcon._io): a kill
     # leaves the previous file or the new one, never part of one.
-    atomic_write_text(out / "summary.json", json.dumps(summary, indent=1) + "\n")
+    atomic_write_text(out / "summary.json", json.dumps(_strict_json(summary), indent=1, allow_nan=False) + "\n")
     write_report(out, summary, rows)
     return summary
