@@ -201,6 +201,8 @@ class TrainingFreePlanner(Planner):
         return super().plan(decision)
 
     def choose(self, decision: Decision) -> Subgoal | None:
+        self.last_pm_xy = None  # also when called directly, as the ON monitor does
+        self.last_utilities = None
         util = self.utilities(decision)
         if util is None:
             return None
