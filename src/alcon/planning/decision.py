@@ -34,6 +34,15 @@ class Subgoal:
     """Point to face on arrival; None faces the subgoal's unknown side."""
 
 
+def _window_with(window: tuple[slice, slice], cell: tuple[int, int]) -> tuple[slice, slice]:
+    """``window`` grown to hold ``cell`` (the robot may stand outside the known area, e.g. on an
+    all-unknown map, whose window is empty)."""
+    (rows, cols), (r, c) = window, (int(cell[0]), int(cell[1]))
+    if rows.stop <= rows.start or cols.stop <= cols.start:
+        return slice(r, r + 1), slice(c, c + 1)
+    return slice(min(rows.start, r), max(rows.stop, r + 1)), slice(min(cols.start, c), max(cols.stop, c + 1))
+
+
 class Decision:
     """Frontiers, geodesic field and paths for one observation."""
 
@@ -45,7 +54,7 @@ class Decision:
         min_frontier_size_m: float = MIN_FRONTIER_SIZE_M,
     ):
         self.obs = obs
-        rows, cols = obs.window
+        rows, cols = _window_with(obs.window, obs.cell)
         self.offset = np.array([rows.start, cols.start], dtype=np.int64)
         self.cells = obs.internal.cells[rows, cols]
         self.resolution_m = obs.internal.resolution_m

@@ -4,7 +4,12 @@ An object is a candidate when any of its cells is visible. It is then detected w
 probability that falls with distance relative to its size [ours]: the detection range is
 ``range_per_size_m`` times the box diagonal, clipped to ``[min_range_m, sensor range]``, and the
 probability drops smoothly past it. Large objects and rooms are seen from afar, small ones only
-close, as in the paper's kitchen/coffee-maker example. A room's type is detected once a share of
+close, as in the paper's kitchen/coffee-maker example. Two refinements [ours]: the size that sets
+the range is scaled by the *visible share* of the object's angular width in this view (an object
+half hidden behind a door frame, or cut by the FOV edge, must be approached closer), and each
+object draws one log-normal *detectability* factor on its range per episode (σ =
+``detectability_sigma``), so that a missed detection tends to repeat from view to view instead of
+being undone by the next view 0.25 m later. A room's type is detected once a share of
 its free cells has been observed, at the centroid of what has been seen of it. The target
 instance itself is recognised by the success rule, not by this model.
 """
@@ -38,6 +43,10 @@ class DetectionConfig:
     """A room cue also needs at least this many observed cells (0.2 m² at 0.1 m)."""
     max_range_m: float = 3.2
     """The sensor range."""
+    detectability_sigma: float = 0.3
+    """σ of the per-episode log-normal factor on each object's range; 0 turns it off."""
+    visible_share: bool = True
+    """Scale the size by the visible share of the object's angular width."""
 
 
 @dataclass
@@ -66,13 +75,15 @@ class Detector:
     config: DetectionConfig = DetectionConfig()
     objects: dict[int, Detection] = field(default_factory=dict)
     rooms: dict[int, Detection] = field(default_factory=dict)
+    factors: dict[int, float] = field(default_factory=dict)
+    """Per-episode detectability factor of each object met so far."""
 
     def __post_init__(self) -> None:
         ws = self.workspace
         self._object_id = ws.object_id_map()
-        diag = np.array([math.hypot(*o.size_xy) for o in ws.objects])
+        self._diag_m = np.array([math.hypot(*o.size_xy) for o in ws.objects])
         c = self.config
-        self._range_m = np.clip(c.range_per_size_m * diag, c.min_range_m, c.max_range_m)
+        self._range_m = np.clip(c.range_per_size_m * self._diag_m, c.min_range_m, c.max_range_m)
         if ws.room_ids is not None and ws.rooms:
             free = ws.grid.free
             self._room_total = np.bincount(ws.room_ids[free].ravel(), minlength=len(ws.rooms) + 1)
@@ -82,20 +93,63 @@ class Detector:
         else:
             self._room_total = None
 
-    def detection_probability(self, object_ids: NDArray[np.int64], distance_m: NDArray[np.float64]) -> NDArray[np.float64]:
+    def detection_probability(
+        self,
+        object_ids: NDArray[np.int64],
+        distance_m: NDArray[np.float64],
+        share: NDArray[np.float64] | None = None,
+        factor: NDArray[np.float64] | None = None,
+    ) -> NDArray[np.float64]:
+        """Per-view probability; ``share`` scales the size, ``factor`` the range (both default 1)."""
         c = self.config
-        return c.p_max / (1.0 + np.exp((distance_m - self._range_m[object_ids]) / c.falloff_m))
+        if share is None and factor is None:
+            range_m = self._range_m[object_ids]
+        else:
+            size = self._diag_m[object_ids] * (1.0 if share is None else share)
+            range_m = np.clip(c.range_per_size_m * size, c.min_range_m, c.max_range_m)
+            range_m = np.minimum(range_m * (1.0 if factor is None else factor), c.max_range_m)
+        return c.p_max / (1.0 + np.exp((distance_m - range_m) / c.falloff_m))
+
+    def _visible_share(self, ids: NDArray[np.int64], cells: NDArray[np.int64], cell_ids: NDArray[np.int64], robot_xy: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Angular width of each object's visible cells over that of its whole box, in [0, 1]."""
+        ws = self.workspace
+        res = ws.grid.resolution_m
+        xy = ws.grid.cell_to_world(cells) - robot_xy
+        out = np.ones(len(ids))
+        for k, i in enumerate(ids):
+            o = ws.objects[int(i)]
+            to_c = np.asarray(o.center_xy, dtype=float) - robot_xy
+            dc = float(np.hypot(*to_c))
+            if dc <= 0.5 * self._diag_m[i]:  # standing at or in it: all of it fills the view
+                continue
+            phi = math.atan2(to_c[1], to_c[0])
+            mine = xy[cell_ids == i]
+            rel = (np.arctan2(mine[:, 1], mine[:, 0]) - phi + np.pi) % (2 * np.pi) - np.pi
+            span = float(rel.max() - rel.min()) + res / dc
+            width = o.size_xy[0] * abs(math.sin(phi)) + o.size_xy[1] * abs(math.cos(phi))
+            full = 2.0 * math.atan2(width / 2 + res / 2, dc)
+            out[k] = min(1.0, span / full)
+        return out
 
     def update(
         self, visible: NDArray[np.int64], robot_xy: NDArray[np.float64], decision: int, rng: np.random.Generator
     ) -> None:
         """Detect objects and rooms from one view (``visible`` cells, robot at ``robot_xy``)."""
         ws = self.workspace
-        ids = np.unique(self._object_id[visible[:, 0], visible[:, 1]])
+        c = self.config
+        cell_ids = self._object_id[visible[:, 0], visible[:, 1]].astype(np.int64)
+        ids = np.unique(cell_ids)
         ids = np.array([i for i in ids if i >= 0 and int(i) not in self.objects], dtype=np.int64)
         if len(ids):
             dist = np.array([ws.objects[i].distance_m(robot_xy) for i in ids])
-            hit = rng.random(len(ids)) < self.detection_probability(ids, dist)
+            share = self._visible_share(ids, visible, cell_ids, np.asarray(robot_xy, float)) if c.visible_share else None
+            factor = None
+            if c.detectability_sigma > 0:
+                for i in ids:
+                    if int(i) not in self.factors:
+                        self.factors[int(i)] = math.exp(float(rng.normal(0.0, c.detectability_sigma)))
+                factor = np.array([self.factors[int(i)] for i in ids])
+            hit = rng.random(len(ids)) < self.detection_probability(ids, dist, share, factor)
             for i in ids[hit]:
                 o = ws.objects[int(i)]
                 self.objects[int(i)] = Detection(o.label, o.center_xy, o.size_xy, "object", o.id, decision)

@@ -52,14 +52,21 @@ def _is_int(value: Any) -> bool:
     return isinstance(value, int) and not isinstance(value, bool)
 
 
+def _finite(v: Any) -> bool:
+    """A finite int or float (not bool); an int too large for a float is not finite."""
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        return False
+    try:
+        return math.isfinite(v)
+    except OverflowError:
+        return False
+
+
 def _pair(value: Any, what: str, source: Path) -> tuple[float, float]:
-    ok = (
-        isinstance(value, list)
-        and len(value) == 2
-        and all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in value)
-    )
+    ok = isinstance(value, list) and len(value) == 2 and all(_finite(v) for v in value)
     if not ok:
-        raise AlconError(f"{what} must be two finite numbers, got {value!r}", source=source)
+        text = repr(value)
+        raise AlconError(f"{what} must be two finite numbers, got {text if len(text) <= 60 else text[:57] + '...'}", source=source)
     return float(value[0]), float(value[1])
 
 
@@ -72,6 +79,10 @@ def _read_json(path: Path) -> dict[str, Any]:
         raise AlconError(f"malformed JSON at line {exc.lineno}: {exc.msg}", source=path) from None
     except (OSError, UnicodeDecodeError) as exc:
         raise AlconError(f"cannot read semantics file ({exc.__class__.__name__})", source=path) from None
+    except RecursionError:
+        raise AlconError("malformed JSON: nested too deeply", source=path) from None
+    except ValueError as exc:  # int() of a number with more than 4300 digits
+        raise AlconError(f"malformed JSON: {str(exc)[:60]}", source=path) from None
     if not isinstance(doc, dict):
         raise AlconError("malformed semantics: expected a JSON object", source=path)
     return doc
@@ -115,6 +126,12 @@ def _room_image(path: Path, frame: GridFrame, n_rooms: int, source: Path) -> NDA
             f"room id {int(unlisted.min())} in the room image is not listed in 'rooms' of {source.name}",
             source=path,
         )
+    # data README §1.5: every listed room owns at least one cell of the room image.
+    present = np.zeros(n_rooms + 1, dtype=bool)
+    present[np.unique(arr)] = True
+    absent = np.flatnonzero(~present[1:]) + 1
+    if absent.size:
+        raise AlconError(f"room {int(absent[0])} is listed in 'rooms' but has no cell in {path.name}", source=source)
     return np.ascontiguousarray(arr[::-1], dtype=np.int32)
 
 

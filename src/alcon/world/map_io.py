@@ -90,16 +90,22 @@ class RosMap:
 # Reading
 
 
+def _short(value: Any, limit: int = 40) -> str:
+    """``repr(value)``, cut to ``limit`` characters (a 400-digit int is not a readable message)."""
+    text = repr(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
 def _number(value: Any, key: str, source: Path) -> float:
     """A finite float from a YAML value; numeric strings count, as yaml-cpp's ``as<double>``."""
     if isinstance(value, bool) or not isinstance(value, (int, float, str)):
-        raise AlconError(f"'{key}' must be a number, got {value!r}", source=source)
+        raise AlconError(f"'{key}' must be a number, got {_short(value)}", source=source)
     try:
         out = float(value)
-    except ValueError:
-        raise AlconError(f"'{key}' must be a number, got {value!r}", source=source) from None
+    except (ValueError, OverflowError):  # OverflowError: an int too large for a float
+        raise AlconError(f"'{key}' must be a finite number, got {_short(value)}", source=source) from None
     if not math.isfinite(out):
-        raise AlconError(f"'{key}' must be finite, got {value!r}", source=source)
+        raise AlconError(f"'{key}' must be finite, got {_short(value)}", source=source)
     return out
 
 
@@ -122,8 +128,16 @@ def _negate(value: Any, source: Path) -> int:
     raise AlconError(f"'negate' must be 0 or 1, got {value!r}", source=source)
 
 
+def _is_file(path: Path, what: str) -> bool:
+    """``path.is_file()``, with the OSErrors pathlib lets through (ENAMETOOLONG, EACCES) refused."""
+    try:
+        return path.is_file()
+    except OSError as exc:
+        raise AlconError(f"cannot open {what} ({exc.strerror or exc.__class__.__name__})", source=path) from None
+
+
 def _read_yaml(path: Path) -> dict[str, Any]:
-    if not path.is_file():
+    if not _is_file(path, "map YAML"):
         raise AlconError("map YAML file not found" if not path.exists() else "not a file", source=path)
     try:
         doc = yaml.safe_load(path.read_text(encoding="utf-8"))
@@ -133,6 +147,10 @@ def _read_yaml(path: Path) -> dict[str, Any]:
         raise AlconError(f"malformed YAML{where}", source=path) from None
     except (OSError, UnicodeDecodeError) as exc:
         raise AlconError(f"cannot read map YAML ({exc.__class__.__name__})", source=path) from None
+    except RecursionError:
+        raise AlconError("malformed YAML: nested too deeply", source=path) from None
+    except ValueError as exc:  # PyYAML's int() of a number with more than 4300 digits
+        raise AlconError(f"malformed YAML: {str(exc)[:60]}", source=path) from None
     if not isinstance(doc, dict):
         raise AlconError("malformed map YAML: expected a mapping of keys", source=path)
     return doc
@@ -176,7 +194,7 @@ def _check_pnm_length(path: Path, raw: bytes) -> None:
 
 def _read_pixels(path: Path, yaml_path: Path) -> tuple[NDArray[Any], NDArray[Any] | None, float]:
     """Colour channels ``(h, w, k)``, alpha ``(h, w)`` or None, and the full-scale value."""
-    if not path.is_file():
+    if not _is_file(path, "map image"):
         raise AlconError(f"map image file not found (the image of {yaml_path.name})", source=path)
     try:
         raw = path.read_bytes()
