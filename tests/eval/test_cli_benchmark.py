@@ -170,11 +170,6 @@ def test_report_has_the_table_and_the_budget(bench) -> None:
     assert "| nf-rf |" in text and "| oracle-nf |" in text
 
 
-@pytest.mark.xfail(
-    reason="BUG (SPEC §13 'DIR/report.md plus PNG figures'): report.py imports alcon.eval.figures, "
-    "which does not exist; the ImportError is swallowed, so no figure is ever written",
-    strict=True,
-)
 def test_report_comes_with_png_figures(bench) -> None:
     _, out, _ = bench
     pngs = sorted(p.name for p in out.glob("*.png"))
@@ -199,7 +194,7 @@ def test_shortest_is_recomputable_from_the_plain_maps(bench_plain) -> None:
     rows = read_rows(out)
     assert len(rows) == 12
     for r in one_per_episode(rows):
-        got = shortest_from_map(load_workspace(str(r["workspace"])), r)
+        got = shortest_from_map(open_workspace(str(r["workspace"]), r["furnish_seed"]), r)
         assert got == pytest.approx(r["shortest_m"], abs=1e-6)
 
 
@@ -212,16 +207,10 @@ def test_furnished_shortest_is_recomputable_with_the_furnish_seed(bench) -> None
         assert got == pytest.approx(r["shortest_m"], abs=1e-6)
 
 
-@pytest.mark.xfail(
-    reason="BUG (SPEC §13 'recompute l from these and the map alone'): real maps are furnished by "
-    "default, the target is often a furniture object that is not in the map's semantics file and "
-    "furniture changes traversability; episodes.sqlite records neither the furnish seed nor the target box",
-    strict=True,
-)
 def test_furnished_shortest_is_recomputable_from_the_map_alone(bench) -> None:
     _, out, _ = bench
     for r in one_per_episode(read_rows(out)):
-        got = shortest_from_map(load_workspace(str(r["workspace"])), r)
+        got = shortest_from_map(open_workspace(str(r["workspace"]), r["furnish_seed"]), r)
         assert got is not None, f"episode {r['episode']}: target {r['target_id']} ({r['target_label']}) is not in the map"
         assert got == pytest.approx(r["shortest_m"], abs=1e-6)
 

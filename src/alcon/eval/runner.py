@@ -124,10 +124,14 @@ def run_episode(
     dtg = float(scene.goal_field(spec.object_ids).distance_m[sim.cell])
     if sim.success:
         dtg = 0.0
-    return episode_row(spec, planner_name, sim, dtg, times_ms)
+    return episode_row(spec, planner_name, sim, dtg, times_ms, config.furnish_seed)
 
 
-def episode_row(spec: EpisodeSpec, planner: str, sim: Simulation, dtg_m: float, times_ms: Sequence[float]) -> dict[str, object]:
+def episode_row(
+    spec: EpisodeSpec, planner: str, sim: Simulation, dtg_m: float, times_ms: Sequence[float], furnish_seed: int | None
+) -> dict[str, object]:
+    """The row of SPEC §13. With ``furnish_seed``, ``open_workspace(workspace, furnish_seed)`` rebuilds
+    the furnished map, from which l is recomputed exactly."""
     t0 = spec.targets[0]
     return {
         "episode": spec.episode,
@@ -141,6 +145,9 @@ def episode_row(spec: EpisodeSpec, planner: str, sim: Simulation, dtg_m: float, 
         "target_label": t0.label,
         "target_x": t0.target_xy[0],
         "target_y": t0.target_xy[1],
+        "target_size_x": t0.target_size_xy[0],
+        "target_size_y": t0.target_size_xy[1],
+        "furnish_seed": None if spec.workspace.startswith("procedural:") else furnish_seed,
         "pvp_x": t0.pvp_xy[0],
         "pvp_y": t0.pvp_xy[1],
         "k_m": t0.k_m,

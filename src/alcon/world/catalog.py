@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import zlib
 from functools import lru_cache
+from pathlib import Path
 
 import numpy as np
 
@@ -19,8 +20,9 @@ def procedural_names(count: int, first_seed: int = 0) -> list[str]:
 
 
 def furnish_rng(name: str, furnish_seed: int) -> np.random.Generator:
-    """The furnishing stream of one workspace: depends on its name, not on list order."""
-    return np.random.default_rng([furnish_seed, zlib.crc32(name.encode())])
+    """The furnishing stream of one map: depends on its file name only, not on the folder it is
+    in or on its place in a list, so a copied map gets the same furniture."""
+    return np.random.default_rng([furnish_seed, zlib.crc32(Path(name).name.encode())])
 
 
 @lru_cache(maxsize=32)
