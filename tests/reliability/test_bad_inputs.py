@@ -2,9 +2,7 @@
 nothing half-written in ``--out`` (SPEC §13, the CLI contract of :mod:`alcon.errors`).
 
 Each case runs ``alcon.cli.main([...])`` in-process; two also run ``python -m alcon`` as a real
-subprocess to prove that no traceback reaches the terminal. Cases whose fix lives outside the
-reliability files are ``xfail(strict=True)`` with the reason; the reliability report carries the
-patch.
+subprocess to prove that no traceback reaches the terminal.
 """
 
 from __future__ import annotations
@@ -268,11 +266,6 @@ def _too_narrow() -> np.ndarray:
     return pix
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="the CLI accepts a map with no traversable cell and 'completes' with every episode "
-    "skipped (exit 0, NaN metrics); fix in alcon/cli.py _check_workspaces (see the report's patch)",
-)
 @pytest.mark.parametrize("pixels", [_all_occupied, _all_unknown, _too_narrow])
 def test_map_with_no_traversable_cell(capsys: pytest.CaptureFixture[str], tmp_path: Path, pixels: Any) -> None:
     yaml_path = write_map(tmp_path / "m", pixels(), semantics=False)
@@ -490,11 +483,6 @@ def test_corrupt_weights_with_a_matching_sidecar(weights_file: Path) -> None:
 # (12) a semantics JSON naming a room id missing from the room image, or an object outside the map
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="the loader accepts a listed room that owns no cell of the room image (data README §1.5: "
-    "every listed room owns a cell); fix in alcon/world/loader.py _room_image (see the report's patch)",
-)
 def test_semantics_room_missing_from_room_image(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
     rooms = [{"id": 1, "type": "bathroom"}, {"id": 2, "type": "kitchen"}]
     yaml_path = write_map(tmp_path / "m", rooms=rooms, objects=[dict(TOILET, room=2)])

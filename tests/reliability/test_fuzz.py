@@ -13,11 +13,9 @@ The allowed outcomes are the function's result (checked for its basic invariants
 :class:`~alcon.errors.AlconError`; any other exception is a crash. Each test prints how many cases
 it ran (shown even without ``-s``) and records it as the junit property ``fuzz_cases``.
 
-**Known crashes.** Crashes found here whose fix lives outside the reliability files are listed in
-:data:`KNOWN_CRASHES`, each with an ``xfail(strict=True)`` regression test at the end of this file.
-The fuzz properties count a hit of a known crash (``[fuzz] ... known``) instead of failing, so they
-keep exploring for new ones; once the fix lands, the regression test XPASSes, fails strictly, and
-its entry is to be removed here.
+**Crashes found.** Each crash type found here has a regression test at the end of this file.
+:data:`KNOWN_CRASHES` lists crash types still open: the fuzz properties count their hits
+(``[fuzz] ... known``) instead of failing, so they keep exploring for new ones. It is empty now.
 
 Budgets are sized so that this file runs in about 15 s on one core.
 """
@@ -50,11 +48,7 @@ KNOWN: Counter[str] = Counter()
 """Hits of a known crash per fuzz target."""
 
 KNOWN_CRASHES: dict[str, tuple[type[BaseException], str]] = {
-    # id: (exception type, text in its message); see the xfail tests at the end for the fixes.
-    "int-too-large-for-float": (OverflowError, "int too large to convert to float"),
-    "int-too-many-digits": (ValueError, "Exceeds the limit"),
-    "nesting-too-deep": (RecursionError, "maximum recursion depth"),
-    "file-name-too-long": (OSError, "File name too long"),
+    # All crash types found so far are fixed; their regression tests are at the end of this file.
 }
 
 
@@ -512,7 +506,7 @@ def _plan(case: dict[str, Any], target: str | None = None) -> None:
 
 
 def _robot_outside_window(case: dict[str, Any]) -> bool:
-    """True when the robot lies outside the window planners are handed (see the xfail below)."""
+    """True when the robot lies outside the window planners are handed (a fixed crash: see the regression tests below)."""
     rows, cols = _known_window(case["cells"])
     r, c = case["robot"]
     return not (rows.start <= r < rows.stop and cols.start <= c < cols.stop)
@@ -531,30 +525,26 @@ def test_fuzz_planner_interface(record_property: Any, capsys: pytest.CaptureFixt
 
 
 # --------------------------------------------------------------------------------------------------
-# Known crashes: regression tests, xfail until the fix lands in a file the reliability work does not own
+# Regression tests for the crashes the fuzzer found (all fixed)
 
 GOOD_TAIL = "origin: [0, 0, 0]\nnegate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\n"
 MAP_IO_FIX = "fix in alcon/world/map_io.py (see the reliability report's patch)"
 LOADER_FIX = "fix in alcon/world/loader.py (see the reliability report's patch)"
 
 
-@pytest.mark.xfail(raises=OverflowError, strict=True, reason=f"_number() lets float(int) raise OverflowError; {MAP_IO_FIX}")
 def test_map_yaml_int_too_large_for_a_float() -> None:
     """Found by the fuzzer: ``resolution: 1000...0`` (400 digits), a YAML int no float holds."""
     _read("image: m.pgm\nresolution: 1" + "0" * 400 + "\n" + GOOD_TAIL, {"m.pgm": GOOD_PGM})
 
 
-@pytest.mark.xfail(raises=ValueError, strict=True, reason=f"PyYAML's int() refuses > 4300 digits with ValueError; {MAP_IO_FIX}")
 def test_map_yaml_int_with_too_many_digits() -> None:
     _read("image: m.pgm\nresolution: 1" + "0" * 5000 + "\n" + GOOD_TAIL, {"m.pgm": GOOD_PGM})
 
 
-@pytest.mark.xfail(raises=RecursionError, strict=True, reason=f"yaml.safe_load recurses per nesting level; {MAP_IO_FIX}")
 def test_map_yaml_nested_too_deep() -> None:
     _read("[" * 3000 + "]" * 3000, {"m.pgm": GOOD_PGM})
 
 
-@pytest.mark.xfail(raises=OSError, strict=True, reason=f"Path.is_file() raises ENAMETOOLONG; {MAP_IO_FIX}")
 def test_map_image_name_too_long() -> None:
     _read("image: " + "x" * 300 + "\nresolution: 0.1\n" + GOOD_TAIL, {"m.pgm": GOOD_PGM})
 
@@ -564,28 +554,18 @@ def _semantics_with_center(center: str) -> str:
             '"objects": [{"id": 0, "label": "toilet", "center": %s, "size": [0.1, 0.1]}]}' % center)
 
 
-@pytest.mark.xfail(raises=OverflowError, strict=True, reason=f"_pair() calls math.isfinite on a huge int; {LOADER_FIX}")
 def test_semantics_int_too_large_for_a_float() -> None:
     _load_semantics_text(_semantics_with_center("[1" + "0" * 400 + ", 0.1]"))
 
 
-@pytest.mark.xfail(raises=ValueError, strict=True, reason=f"json.loads refuses > 4300 digits with a plain ValueError; {LOADER_FIX}")
 def test_semantics_int_with_too_many_digits() -> None:
     _load_semantics_text(_semantics_with_center("[1" + "0" * 5000 + ", 0.1]"))
 
 
-@pytest.mark.xfail(raises=RecursionError, strict=True, reason=f"json.loads recurses per nesting level; {LOADER_FIX}")
 def test_semantics_nested_too_deep() -> None:
     _load_semantics_text("[" * 100000 + "]" * 100000)
 
 
-@pytest.mark.xfail(
-    raises=IndexError,
-    strict=True,
-    reason="Decision() indexes the robot cell in the known window; when the robot's cell is unknown "
-    "and outside it (an all-unknown internal map gives an empty window) it raises IndexError. "
-    "Fix in alcon/planning/decision.py (see the reliability report's patch).",
-)
 @pytest.mark.parametrize("planner", ["rf", "nf", "oracle"])
 @pytest.mark.parametrize("shape", [(1, 1), (6, 6)])
 def test_all_unknown_map_with_robot_outside_the_window(planner: str, shape: tuple[int, int]) -> None:
