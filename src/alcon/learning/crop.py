@@ -92,8 +92,8 @@ class CropTransform:
         ``out``, if given, is a float32 ``(size, size)`` array written in place and returned.
         """
         src = np.asarray(score_map)
-        if src.ndim != 2:
-            raise ValueError(f"score map must be 2-D, got shape {src.shape}")
+        if src.ndim != 2 or src.size == 0:
+            raise ValueError(f"score map must be a non-empty 2-D array, got shape {src.shape}")
         k_r, w_r = _taps(self.row0, self.side, self.size, src.shape[0])
         k_c, w_c = _taps(self.col0, self.side, self.size, src.shape[1])
         c_lo = int(k_c[0, 0])
@@ -102,10 +102,10 @@ class CropTransform:
         rows = np.einsum("it,itc->ic", w_r, src[k_r, c_lo:c_hi].astype(np.float32, copy=False))
         # columns: the same along axis 1, with the 1/255 scaling folded into the weights
         res = np.einsum("jt,ijt->ij", w_c * np.float32(1.0 / 255.0), rows[:, k_c - c_lo])
-        if out is not None:
-            out[...] = res
-            return out
-        return np.ascontiguousarray(res, dtype=np.float32)
+        if out is None:
+            out = np.empty((self.size, self.size), np.float32)
+        np.clip(res, 0.0, 1.0, out=out)  # weights sum to 1 up to rounding
+        return out
 
 
 def _taps(edge0: float, side: float, size: int, n: int) -> tuple[NDArray[np.intp], NDArray[np.float32]]:

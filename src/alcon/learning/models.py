@@ -41,14 +41,22 @@ ARCH_CRITIC = "pooled"
 ARCH_VERSION = 1
 DEFAULT_CHANNELS: tuple[int, int] = (8, 8)
 """(c1, c2) of both networks."""
+DEFAULT_K1: int = 8
+"""conv1 kernel of both networks."""
 
 
 class Trunk(nn.Module):
-    """conv1 -> ReLU -> conv2: the shared architecture (not shared weights) of actor and critic."""
+    """conv1 -> ReLU -> conv2: the shared architecture (not shared weights) of actor and critic.
 
-    def __init__(self, c1: int, c2: int) -> None:
+    conv1 has stride 4 and an even kernel ``k1`` (4 or 8) padded by ``(k1 - 4) / 2``, which centres
+    output pixel ``j`` on input coordinate ``4j + 1.5``, i.e. crop coordinate ``(j + 0.5) / 60``.
+    """
+
+    def __init__(self, c1: int, c2: int, k1: int = 8) -> None:
         super().__init__()
-        self.conv1 = nn.Conv2d(1, c1, kernel_size=8, stride=4, padding=2)
+        if k1 not in (4, 8):
+            raise ValueError(f"conv1 kernel must be 4 or 8, not {k1}")
+        self.conv1 = nn.Conv2d(1, c1, kernel_size=k1, stride=4, padding=(k1 - 4) // 2)
         self.conv2 = nn.Conv2d(c1, c2, kernel_size=3, stride=1, padding=1)
 
     def forward(self, x: Any) -> Any:
@@ -72,10 +80,10 @@ def soft_argmax(heat: Any) -> Any:
 class SoftArgmaxActor(nn.Module):
     """The actor: crop image -> subgoal ``(u, v)`` in crop coordinates."""
 
-    def __init__(self, c1: int = DEFAULT_CHANNELS[0], c2: int = DEFAULT_CHANNELS[1]) -> None:
+    def __init__(self, c1: int = DEFAULT_CHANNELS[0], c2: int = DEFAULT_CHANNELS[1], k1: int = DEFAULT_K1) -> None:
         super().__init__()
-        self.c1, self.c2 = c1, c2
-        self.trunk = Trunk(c1, c2)
+        self.c1, self.c2, self.k1 = c1, c2, k1
+        self.trunk = Trunk(c1, c2, k1)
         self.fc = nn.Linear(2 * c2, 2)
         with torch.no_grad():  # start as the mean of the channels' expected coordinates
             self.fc.weight.zero_()
@@ -88,16 +96,16 @@ class SoftArgmaxActor(nn.Module):
         return self.fc(coords.flatten(1))
 
     def architecture(self) -> dict[str, Any]:
-        return {"name": ARCH_ACTOR, "version": ARCH_VERSION, "c1": self.c1, "c2": self.c2}
+        return {"name": ARCH_ACTOR, "version": ARCH_VERSION, "c1": self.c1, "c2": self.c2, "k1": self.k1}
 
 
 class PooledCritic(nn.Module):
     """The critic: crop image -> scalar state value V."""
 
-    def __init__(self, c1: int = DEFAULT_CHANNELS[0], c2: int = DEFAULT_CHANNELS[1]) -> None:
+    def __init__(self, c1: int = DEFAULT_CHANNELS[0], c2: int = DEFAULT_CHANNELS[1], k1: int = DEFAULT_K1) -> None:
         super().__init__()
-        self.c1, self.c2 = c1, c2
-        self.trunk = Trunk(c1, c2)
+        self.c1, self.c2, self.k1 = c1, c2, k1
+        self.trunk = Trunk(c1, c2, k1)
         self.pool = nn.AdaptiveAvgPool2d(4)
         self.fc = nn.Linear(16 * c2, 1)
 
@@ -105,7 +113,7 @@ class PooledCritic(nn.Module):
         return self.fc(self.pool(torch.relu(self.trunk(x))).flatten(1)).squeeze(-1)
 
     def architecture(self) -> dict[str, Any]:
-        return {"name": ARCH_CRITIC, "version": ARCH_VERSION, "c1": self.c1, "c2": self.c2}
+        return {"name": ARCH_CRITIC, "version": ARCH_VERSION, "c1": self.c1, "c2": self.c2, "k1": self.k1}
 
 
 def build(arch: dict[str, Any]) -> Any:
@@ -114,8 +122,9 @@ def build(arch: dict[str, Any]) -> Any:
     if version != ARCH_VERSION:
         raise ValueError(f"unsupported architecture version {version!r} (this alcon knows {ARCH_VERSION})")
     c1, c2 = int(arch.get("c1", DEFAULT_CHANNELS[0])), int(arch.get("c2", DEFAULT_CHANNELS[1]))
+    k1 = int(arch.get("k1", DEFAULT_K1))
     if name == ARCH_ACTOR:
-        return SoftArgmaxActor(c1, c2)
+        return SoftArgmaxActor(c1, c2, k1)
     if name == ARCH_CRITIC:
-        return PooledCritic(c1, c2)
+        return PooledCritic(c1, c2, k1)
     raise ValueError(f"unknown architecture {name!r}")

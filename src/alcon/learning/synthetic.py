@@ -17,7 +17,9 @@ inputs through :mod:`alcon.learning.crop`, the same code inference uses.
   see :func:`alcon.learning.crop.input_crop`). To cover what a planner sees mid-episode, half the
   samples take the whole free space as mapped, half a random sub-rectangle of it (35–100 % of each
   side) — a partially explored internal map. Workspaces larger than ``max_extent_m`` (30 m; building
-  floors) are cut to a random window of that size around a free cell first.
+  floors) are cut to a random window of that size around a free cell first. One crop in five is then
+  enlarged to a random side of up to 80 m around the original box, as when the internal map of a
+  large floor reaches further: the models see crops of about 10–80 m (0.04–0.33 m per pixel).
 - **Margins [paper].** Every mask is padded with non-free cells so that no disk is clipped by the
   grid border (the paper pre-expands the map by 3 m for the same reason).
 - **Augmentation [paper DA, details ours].** Disk jitter (radius × U(0.9, 1.1), value ± 20, order
@@ -73,10 +75,14 @@ class Augment:
     """Probability that the mapped region is a sub-rectangle rather than the whole free space."""
     max_extent_m: float = 30.0
     """Workspaces wider than this are cut to a random window of this size."""
+    widen_prob: float = 0.2
+    """Probability that the crop is enlarged as if the mapped region reached further."""
+    widen_max_m: float = 80.0
+    """Largest side (m) of an enlarged crop."""
 
     @classmethod
     def none(cls) -> Augment:
-        return cls(False, False, 0.0, 0.0, 0, 0.0, 0.0, 0.0, 0.0, 1e9)
+        return cls(False, False, 0.0, 0.0, 0, 0.0, 0.0, 0.0, 0.0, 1e9, 0.0, 0.0)
 
 
 @dataclass(frozen=True, eq=False)
@@ -365,10 +371,22 @@ def make_dataset(
         ws = _window(spaces[int(rng.integers(len(spaces)))], extent, margin, rng)
         s = make_sample(kind, ws, rng, aug, k_range_m, resolution_m)
         t = input_crop(s.score_map, s.mapped_mask, resolution_m)
+        if aug.widen_prob > 0 and rng.uniform() < aug.widen_prob:
+            t = _widen(t, rng, aug.widen_max_m / resolution_m)
         t.apply(s.score_map, out=X[i, 0])
         y[i] = t.cell_to_crop(s.target_cell)
         transforms.append(t)
     return X, y, transforms
+
+
+def _widen(t: CropTransform, rng: np.random.Generator, max_side: float) -> CropTransform:
+    """A larger square crop that still holds ``t``'s window (a wider mapped region)."""
+    if max_side <= t.side:
+        return t
+    side = float(rng.uniform(t.side, max_side))
+    row0 = t.row0 - float(rng.uniform(0.0, side - t.side))
+    col0 = t.col0 - float(rng.uniform(0.0, side - t.side))
+    return CropTransform(row0, col0, side, t.size, t.resolution_m)
 
 
 # --------------------------------------------------------------------------- workspaces
@@ -406,6 +424,15 @@ def default_free_masks(
             for path in sorted(Path(folder).rglob("*.yaml")):
                 masks.append(np.asarray(load_workspace(path).grid.cells) == 0)
     return masks
+
+
+def procedural_source() -> str:
+    """Which procedural homes :func:`default_free_masks` uses: ``"generator"`` or ``"fallback"``."""
+    try:
+        from alcon.world.generator import generate_home  # noqa: F401
+    except ImportError:
+        return "fallback"
+    return "generator"
 
 
 def fallback_home(rng: np.random.Generator, resolution_m: float = 0.1) -> NDArray[np.bool_]:

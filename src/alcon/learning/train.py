@@ -46,6 +46,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from alcon._extras import require
 from alcon.errors import AlconError
+from alcon.learning.synthetic import Augment
 
 
 @dataclass(frozen=True)
@@ -58,7 +59,7 @@ class TrainConfig:
     """Synthetic training score maps [paper: 3,000]."""
     n_val: int = 500
     """Validation score maps, on workspaces the training does not use."""
-    epochs: int = 30
+    epochs: int = 10
     """Passes over the training maps."""
     batch_size: int = 32
     """Maps per gradient step."""
@@ -82,10 +83,15 @@ class TrainConfig:
     """K range of the ALC maps (SPEC §10, the episode K range)."""
     channels: tuple[int, int] = (8, 8)
     """(c1, c2): channels of conv1 and conv2 of both networks."""
+    kernel1: int = 8
+    """conv1 kernel of both networks (4 or 8; stride 4)."""
+    augment: Augment = Augment()
+    """Augmentation of the synthetic maps (training and validation alike)."""
     online_dihedral: bool = True
     """Apply a random flip/rotation of the crop to each batch."""
-    threads: int | None = None
-    """torch CPU threads; None keeps torch's default."""
+    threads: int | None = 1
+    """torch CPU threads during training (restored afterwards); None keeps torch's setting. One is
+    the robust default: on a busy 2-core machine two threads ran 4–5× *slower* per step than one."""
     out: str | None = None
     """Write the weights here (``.safetensors`` plus a ``.json`` sidecar); None writes nothing."""
     tensorboard_dir: str | None = None
@@ -113,6 +119,10 @@ class TrainResult:
     """Per epoch: epoch, actor/critic loss, val_median_m, val_rms_m, lr."""
     out: Path | None = None
     """Where the weights were written, if anywhere."""
+    workspaces: str = ""
+    """Where the training free masks came from (procedural source, real map folders)."""
+    validation_clean: dict[str, float] = field(default_factory=dict)
+    """The same errors on un-augmented maps of the validation workspaces."""
 
 
 def generic_reward(score_map: ArrayLike, cell_rc: ArrayLike, resolution_m: float = 0.1, radius_m: float = 2.0) -> float:
@@ -161,17 +171,25 @@ def _errors(pred: NDArray[np.float64], y: NDArray[np.float64], side_m: NDArray[n
 def train(config: TrainConfig = TrainConfig()) -> TrainResult:
     """Generate the maps, train actor and critic, validate, and write the weights if ``config.out``."""
     torch = require("torch", "learn")
-    from tqdm.auto import tqdm
-
-    from alcon.learning import models, synthetic
-
     if config.kind not in ("on", "alc"):
         raise AlconError(f"unknown model kind '{config.kind}' (want on or alc)")
     if config.n_maps < 1 or config.n_val < 1 or config.epochs < 1 or config.batch_size < 1:
         raise AlconError("maps, validation maps, epochs and batch size must be at least 1")
-    t_start = time.perf_counter()
+    threads_before = torch.get_num_threads()
     if config.threads is not None:
         torch.set_num_threads(config.threads)
+    try:
+        return _train(config, torch)
+    finally:
+        torch.set_num_threads(threads_before)
+
+
+def _train(config: TrainConfig, torch: Any) -> TrainResult:
+    from tqdm.auto import tqdm
+
+    from alcon.learning import models, synthetic
+
+    t_start = time.perf_counter()
 
     # ---- seeding: one numpy Generator for the data, torch for weights and batch order
     rng = np.random.default_rng([config.seed, 0 if config.kind == "on" else 1])
@@ -181,17 +199,17 @@ def train(config: TrainConfig = TrainConfig()) -> TrainResult:
     # ---- data: training and validation maps on disjoint workspaces, through the inference crop
     masks = synthetic.default_free_masks(config.seed, config.n_workspaces, config.shared_dirs or None)
     val_masks = synthetic.default_free_masks(config.seed, config.n_val_workspaces, first=config.n_workspaces)
-    X, y, tr = synthetic.make_dataset(masks, config.n_maps, config.kind, rng, k_range_m=config.k_range_m)
-    Xv, yv, trv = synthetic.make_dataset(val_masks, config.n_val, config.kind, rng, k_range_m=config.k_range_m)
+    aug, k_range = config.augment, config.k_range_m
+    X, y, tr = synthetic.make_dataset(masks, config.n_maps, config.kind, rng, aug=aug, k_range_m=k_range)
+    Xv, yv, trv = synthetic.make_dataset(val_masks, config.n_val, config.kind, rng, aug=aug, k_range_m=k_range)
     side = torch.from_numpy(np.array([t.side_m for t in tr], np.float32))
     side_v = np.array([t.side_m for t in trv], np.float64)
     X_t, y_t = torch.from_numpy(X), torch.from_numpy(y)
-    Xv_t = torch.from_numpy(Xv)
     data_time = time.perf_counter() - t_start
 
     # ---- networks and optimisers
-    actor = models.SoftArgmaxActor(*config.channels)
-    critic = models.PooledCritic(*config.channels)
+    actor = models.SoftArgmaxActor(*config.channels, config.kernel1)
+    critic = models.PooledCritic(*config.channels, config.kernel1)
     v_oracle = 1.0  # r* = 1 / (1 + 0): the oracle action reaches the ground truth
     with torch.no_grad():
         critic.fc.bias.fill_(v_oracle)
@@ -210,14 +228,15 @@ def train(config: TrainConfig = TrainConfig()) -> TrainResult:
         writer = SummaryWriter(config.tensorboard_dir)
         writer.add_text("config", repr(asdict(config)))
 
-    def validate() -> tuple[dict[str, float], float]:
+    def predict(images: NDArray[np.float32]) -> NDArray[np.float64]:
         actor.eval()
-        preds = []
         with torch.inference_mode():
-            for i in range(0, len(Xv_t), 250):
-                preds.append(actor(Xv_t[i : i + 250]).double().numpy())
+            pred = [actor(torch.from_numpy(images[i : i + 250])).double().numpy() for i in range(0, len(images), 250)]
         actor.train()
-        pred = np.concatenate(preds)
+        return np.concatenate(pred)
+
+    def validate() -> tuple[dict[str, float], float]:
+        pred = predict(Xv)
         return _errors(pred, yv.astype(np.float64), side_v), _mean_generic_reward(Xv, pred, side_v)
 
     # ---- the loop
@@ -241,9 +260,10 @@ def train(config: TrainConfig = TrainConfig()) -> TrainResult:
             err_m = torch.sqrt(((action - yb) ** 2).sum(dim=1) + 1e-12) * sb
             reward = 1.0 / (1.0 + err_m)
             value = critic(xb)
-            # A = r + γ·V(s')·(1 − done) − V(s), done = 1; V(s) detached and floored at r (see above)
+            # A = r + γ·V(s′) − V(s) with s′ terminal (V(s′) = 0); V(s) detached, floored at r (see above)
+            next_value = 0.0
             baseline = torch.maximum(value.detach(), reward.detach())
-            advantage = reward + config.gamma * 0.0 - baseline
+            advantage = reward + config.gamma * next_value - baseline
             actor_loss = (advantage**2).mean()
             critic_loss = config.critic_coef * (value - v_oracle).abs().mean()
             loss = actor_loss + critic_loss
@@ -252,13 +272,14 @@ def train(config: TrainConfig = TrainConfig()) -> TrainResult:
             loss.backward()
             optimizer.step()
 
-            sums["actor"] += float(actor_loss)
-            sums["critic"] += float(critic_loss)
-            sums["reward"] += float(reward.mean())
+            a_loss, c_loss, mean_r = actor_loss.item(), critic_loss.item(), reward.mean().item()
+            sums["actor"] += a_loss
+            sums["critic"] += c_loss
+            sums["reward"] += mean_r
             if writer is not None and step % 10 == 0:
-                writer.add_scalar("losses/actor", float(actor_loss), step)
-                writer.add_scalar("losses/critic", float(critic_loss), step)
-                writer.add_scalar("charts/reward", float(reward.mean()), step)
+                writer.add_scalar("losses/actor", a_loss, step)
+                writer.add_scalar("losses/critic", c_loss, step)
+                writer.add_scalar("charts/reward", mean_r, step)
                 writer.add_scalar("charts/lr", lr_at(step), step)
             step += 1
             bar.update(1)
@@ -272,6 +293,7 @@ def train(config: TrainConfig = TrainConfig()) -> TrainResult:
             "val_median_m": val["median_m"],
             "val_rms_m": val["rms_m"],
             "lr": lr_at(step),
+            "elapsed_s": time.perf_counter() - t_start,
         }
         history.append(row)
         bar.set_postfix(val_median_m=f"{val['median_m']:.3f}", val_rms_m=f"{val['rms_m']:.3f}")
@@ -285,9 +307,19 @@ def train(config: TrainConfig = TrainConfig()) -> TrainResult:
     if writer is not None:
         writer.close()
 
+    # ---- the same validation workspaces without any augmentation: clean disks, as planners draw them
+    del X, X_t
+    Xc, yc, trc = synthetic.make_dataset(val_masks, config.n_val, config.kind, rng, aug=Augment.none(), k_range_m=k_range)
+    clean = _errors(predict(Xc), yc.astype(np.float64), np.array([t.side_m for t in trc], np.float64))
+
     actor.eval()
     critic.eval()
-    result = TrainResult(actor, critic, config, val, data_time, time.perf_counter() - t_start, history)
+    source = f"procedural homes ({synthetic.procedural_source()}), {config.n_workspaces} train / {config.n_val_workspaces} val"
+    if config.shared_dirs:
+        source += "; real maps under " + ", ".join(config.shared_dirs)
+    result = TrainResult(
+        actor, critic, config, val, data_time, time.perf_counter() - t_start, history, workspaces=source, validation_clean=clean
+    )
     if config.out is not None:
         from alcon.learning.weights import save_model
 
@@ -327,7 +359,7 @@ def add_train_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--workspaces", nargs="*", default=[], metavar="DIR", help="folders of real map YAMLs to add to the procedural homes"
     )
-    parser.add_argument("--threads", type=int, default=None, help="torch CPU threads (default: torch's choice)")
+    parser.add_argument("--threads", type=int, default=d.threads, help=f"torch CPU threads (default {d.threads})")
     parser.add_argument("--out", default=None, help="output weights file (default ./alcon-<kind>.safetensors)")
     parser.add_argument("--tensorboard", default=None, metavar="DIR", help="write TensorBoard scalars to DIR")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
