@@ -16,8 +16,17 @@ PLANNER_NAMES: tuple[str, ...] = ("rf", "nf", "tfp", "on", "alc", "alcon", "alco
 FUSION_RULES: tuple[str, ...] = ("inverse-variance", "linear", "exp")
 
 
-def make_planner(name: str, fusion_rule: str = "inverse-variance") -> Planner:
+RULE_VARIANTS: tuple[str, ...] = tuple(f"alcon:{rule}" for rule in FUSION_RULES)
+"""``alcon`` with an explicit w_ALC rule, e.g. ``alcon:linear`` (the K-sweep compares them)."""
+
+
+def make_planner(name: str) -> Planner:
     """A fresh planner for ``name``; unknown names are refused with the list of known ones."""
+    if name in RULE_VARIANTS:
+        from alcon.learning.fusion import FusionConfig
+        from alcon.learning.planners import Alcon
+
+        return Alcon(fusion=FusionConfig(rule=name.split(":", 1)[1]))  # type: ignore[arg-type]
     match name:
         case "rf":
             return RandomFrontier()
@@ -38,10 +47,9 @@ def make_planner(name: str, fusion_rule: str = "inverse-variance") -> Planner:
 
             return LearnedAlc()
         case "alcon":
-            from alcon.learning.fusion import FusionConfig
             from alcon.learning.planners import Alcon
 
-            return Alcon(fusion=FusionConfig(rule=fusion_rule))  # type: ignore[arg-type]
+            return Alcon()
         case "alcon+":
             from alcon.learning.belief import BeliefPlanner
             from alcon.learning.planners import LearnedOn
@@ -57,6 +65,6 @@ def parse_planners(text: str) -> tuple[str, ...]:
     if not names:
         raise AlconError("--planners is empty")
     for n in names:
-        if n not in PLANNER_NAMES:
+        if n not in PLANNER_NAMES and n not in RULE_VARIANTS:
             raise AlconError(f"unknown planner '{n}'; choose from {', '.join(PLANNER_NAMES)}")
     return names
