@@ -436,12 +436,6 @@ def test_weights_sidecar_says_another_checksum(weights_file: Path) -> None:
         load_model(weights_file)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="load_model's cache key is the weights file's (path, size, mtime) only: a sidecar edited "
-    "after a first load in the same process is not re-checked; fix in alcon/learning/weights.py "
-    "(add the sidecar's size and mtime to the key; see the report's patch)",
-)
 def test_sidecar_edited_after_a_load_is_rechecked(weights_file: Path) -> None:
     from alcon.errors import AlconError
     from alcon.learning.weights import load_model, sidecar_path

@@ -160,10 +160,20 @@ class LearnedAlc(Planner):
         self.model = model if model is not None else SubgoalRegressor("alc")
 
     def point(self, decision: Decision) -> NDArray[np.float64] | None:
+        """f_ALC's point for the nearest candidate PVP.
+
+        [ours] With several candidates, f_ALC runs once per candidate's disk: on one map with
+        two equal disks a coordinate regressor answers their midpoint, which is neither.
+        """
         canvas = Canvas.for_decision(decision)
-        scores = canvas.disk_map(decision, list(decision.obs.prior.predictions_xy))
-        p = np.asarray(self.model.predict_cell(scores, canvas.mapped, decision.resolution_m)) + canvas.offset
-        return p if in_map(decision, p) else None
+        robot = np.asarray(decision.obs.cell, dtype=float)
+        best: NDArray[np.float64] | None = None
+        for xy in decision.obs.prior.predictions_xy:
+            scores = canvas.disk_map(decision, [xy])
+            p = np.asarray(self.model.predict_cell(scores, canvas.mapped, decision.resolution_m)) + canvas.offset
+            if in_map(decision, p) and (best is None or np.hypot(*(p - robot)) < np.hypot(*(best - robot))):
+                best = p
+        return best
 
     def choose(self, decision: Decision) -> Subgoal | None:
         p = self.point(decision)
