@@ -97,6 +97,138 @@ def _add_train(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run_train)
 
 
+def _episode_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--seed", type=int, default=0, help="benchmark seed: the episode is drawn from the stream [seed, episode]")
+    p.add_argument("--episode", type=int, default=0, metavar="I", help="episode index within the run (default 0)")
+    p.add_argument("--k-min", type=float, default=0.5, metavar="M", help="lower bound of the prior uncertainty K (m)")
+    p.add_argument("--k-max", type=float, default=6.0, metavar="M", help="upper bound of the prior uncertainty K (m)")
+    p.add_argument("--prior-failure-rate", type=float, default=0.0, metavar="P", help="probability of a catastrophic prior failure")
+    p.add_argument("--targets", type=int, default=1, metavar="N", help="candidate PVPs per episode; reaching any is success")
+    p.add_argument("--no-furnish", action="store_true", help="do not add furniture to real maps")
+
+
+def _add_render(sub: argparse._SubParsersAction) -> None:
+    from alcon.eval.planners import PLANNER_NAMES
+
+    p = sub.add_parser("render", help="draw one episode of one planner as a GIF (a frame per decision) or a PNG (the end)",
+                       description="Run one LD-ALC episode and draw it: true map, internal map, frontiers, score map, "
+                                   "prior disk and predicted PVP, target, path and subgoal. The episode is episode I of a "
+                                   "benchmark run with --seed on this one workspace.")
+    p.add_argument("--workspace", required=True, metavar="PATH", help="a map YAML file, or procedural:<seed> for a generated home")
+    p.add_argument("--planner", required=True, metavar="NAME", help=f"planner name ({', '.join(PLANNER_NAMES)})")
+    p.add_argument("--out", required=True, type=Path, metavar="FILE", help="output file: .gif (one frame per decision) or .png (final frame)")
+    _episode_options(p)
+    p.add_argument("--size", type=int, default=800, metavar="PX", help="longer side of the map area in pixels (default 800)")
+    p.set_defaults(func=_render)
+
+
+def _episode_config(args: argparse.Namespace):  # -> alcon.sim.episodes.EpisodeConfig
+    from alcon.sim.episodes import EpisodeConfig
+
+    if args.episode < 0:
+        raise AlconError(f"--episode must be >= 0, got {args.episode}")
+    return EpisodeConfig(
+        k_min_m=args.k_min, k_max_m=args.k_max, prior_failure_rate=args.prior_failure_rate, n_targets=args.targets
+    )
+
+
+def _render(args: argparse.Namespace) -> int:
+    from alcon.eval.planners import parse_planners
+    from alcon.eval.render import render_episode
+    from alcon.eval.runner import RunConfig, episode_spec
+
+    names = parse_planners(args.planner)
+    if len(names) != 1:
+        raise AlconError(f"--planner takes one planner name, got {args.planner!r}")
+    planner = names[0]
+    if args.size < 64:
+        raise AlconError(f"--size must be >= 64, got {args.size}")
+    furnish_seed = None if args.no_furnish else 0
+    _check_workspaces([args.workspace], furnish_seed)
+    config = RunConfig((args.workspace,), args.seed, _episode_config(args), furnish_seed)
+    spec = episode_spec(config, args.episode)
+    if spec is None:
+        raise AlconError("no solvable episode (start and target) on this workspace", source=args.workspace)
+    result = render_episode(config, spec, planner, args.out, max_px=args.size)
+    row = result.row
+    print(
+        f"{planner}: {'success' if row['success'] else 'failure'}, SPL {row['spl']:.3f}, path {row['path_m']:.1f} m "
+        f"(shortest {row['shortest_m']:.1f} m), {row['decisions']} decisions; {result.frames} frame(s) in {result.path}"
+    )
+    return 0
+
+
+def _add_maps(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("maps", help="show and convert maps (ROS map_server YAML+PGM, plain PNG) and export priors",
+                       description="Map tools: facts about a map, conversion between ROS map YAML+PGM and plain PNG "
+                                   "occupancy images, and an episode's drifted prior map for RViz.")
+    maps = p.add_subparsers(dest="maps_command", metavar="ACTION", required=True)
+
+    show = maps.add_parser("show", help="size, resolution, free and traversable area, rooms and objects of a map",
+                           description="Print facts about a map: a ROS map YAML (with its semantics sidecar), "
+                                       "procedural:<seed>, or a plain image (with --resolution).")
+    show.add_argument("path", metavar="PATH", help="map YAML file, procedural:<seed>, or a .png/.pgm/.bmp image")
+    show.add_argument("--resolution", type=float, default=None, metavar="R", help="metres per cell (image input only)")
+    show.add_argument("--furnished", action="store_true", help="show a real map with the benchmark's furniture added")
+    show.add_argument("--json", action="store_true", help="print JSON instead of text")
+    show.set_defaults(func=_maps_show)
+
+    conv = maps.add_parser("convert", help="convert between ROS map YAML+PGM and a plain PNG occupancy image",
+                           description="Convert IN to OUT, each a ROS map YAML (+ its image) or a plain PNG "
+                                       "(black occupied, white free, grey unknown; row 0 at the top).")
+    conv.add_argument("src", metavar="IN", help="input: map .yaml, or a .png/.pgm/.bmp image (needs --resolution)")
+    conv.add_argument("dst", metavar="OUT", help="output: map .yaml (image written beside it) or .png")
+    conv.add_argument("--resolution", type=float, default=None, metavar="R", help="metres per cell of an image input (required for images)")
+    conv.add_argument("--mode", choices=("trinary", "scale", "raw"), default=None,
+                      help="map mode of the output, and how an image input is read (default: the input's mode, else trinary)")
+    conv.set_defaults(func=_maps_convert)
+
+    prior = maps.add_parser("prior", help="write an episode's drifted prior map as ROS YAML+PGM (for RViz)",
+                            description="Draw episode I of a benchmark run with --seed on one workspace and write its "
+                                        "drifted prior obstacle map, in the true map's frame, as ROS YAML + PGM.")
+    prior.add_argument("--workspace", required=True, metavar="PATH", help="a map YAML file, or procedural:<seed>")
+    prior.add_argument("--seed", type=int, default=0, help="benchmark seed: the episode is drawn from the stream [seed, episode]")
+    prior.add_argument("--out", required=True, type=Path, metavar="PRIOR.yaml", help="output map YAML (the PGM is written beside it)")
+    prior.add_argument("--k", type=float, default=None, metavar="M", help="fix the prior uncertainty K (m); default K ~ U[0.5, 6]")
+    prior.add_argument("--episode", type=int, default=0, metavar="I", help="episode index within the run (default 0)")
+    prior.add_argument("--prior-failure-rate", type=float, default=0.0, metavar="P", help="probability of a catastrophic prior failure")
+    prior.add_argument("--no-furnish", action="store_true", help="do not add furniture to real maps")
+    prior.set_defaults(func=_maps_prior)
+
+
+def _maps_show(args: argparse.Namespace) -> int:
+    import json
+
+    from alcon.eval.maptools import format_info, map_info
+
+    info = map_info(args.path, args.resolution, 0 if args.furnished else None)
+    print(json.dumps(info, indent=1) if args.json else format_info(info))
+    return 0
+
+
+def _maps_convert(args: argparse.Namespace) -> int:
+    from alcon.eval.maptools import convert
+
+    result = convert(args.src, args.dst, args.resolution, args.mode)
+    m = result.map
+    print(f"wrote {', '.join(str(p) for p in result.written)} ({m.width} x {m.height} cells, {result.mode})")
+    if Path(args.dst).suffix.lower() == ".png":
+        ox, oy, yaw = m.origin
+        print(f"note: a PNG stores no resolution or origin (here {m.resolution:g} m/cell, origin [{ox:g}, {oy:g}, {yaw:g}]); "
+              f"convert it back with --resolution {m.resolution:g}")
+    return 0
+
+
+def _maps_prior(args: argparse.Namespace) -> int:
+    from alcon.eval.maptools import write_prior
+
+    furnish_seed = None if args.no_furnish else 0
+    _check_workspaces([args.workspace], furnish_seed)
+    result = write_prior(args.workspace, args.seed, args.out, args.k, args.episode, furnish_seed, args.prior_failure_rate)
+    print(result.describe())
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="alcon", description="Active loop closing as object-goal navigation (ALCON): simulator, planners, benchmark."
@@ -105,6 +237,8 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     _add_benchmark(sub)
     _add_train(sub)
+    _add_render(sub)
+    _add_maps(sub)
     return parser
 
 

@@ -294,7 +294,7 @@ class LdAlcEnv(gym.Env):
             }
         )
         self.sim: Simulation | None = None
-        self.spec_: EpisodeSpec | None = None
+        self._spec: EpisodeSpec | None = None
         self._score: NDArray[np.uint8] | None = None
         self._score_fn: Callable[[Observation], Any] | None = None
         self._canvas: Any = None
@@ -323,7 +323,7 @@ class LdAlcEnv(gym.Env):
     def _start(self, spec: EpisodeSpec) -> None:
         rng = self.np_random
         scene = self._scene(spec.workspace)
-        self.spec_ = spec
+        self._spec = spec
         self.sim = Simulation(scene, spec, self.config, np.random.default_rng(rng.integers(2**63)))
         self._field = scene.goal_field(spec.object_ids).distance_m
         self._d = float(spec.shortest_m)
@@ -402,7 +402,7 @@ class LdAlcEnv(gym.Env):
         cell = decision.nearest_reachable(target)
         self._execute(decision, None if cell is None else (int(cell[0]), int(cell[1])))
         d = self._distance()
-        ell = self.spec_.shortest_m if self.spec_ is not None and self.spec_.shortest_m > 0 else 1.0
+        ell = self._spec.shortest_m if self._spec is not None and self._spec.shortest_m > 0 else 1.0
         reward = self.progress_weight * (self._d - d) / ell
         self._d = d
         terminated = bool(sim.success)
@@ -410,7 +410,7 @@ class LdAlcEnv(gym.Env):
         if terminated:
             from alcon.eval.metrics import spl
 
-            reward += spl(True, self.spec_.shortest_m, sim.path_m)  # type: ignore[union-attr]
+            reward += spl(True, self._spec.shortest_m, sim.path_m)  # type: ignore[union-attr]
         return self._observation(), float(reward), terminated, truncated, self._info()
 
     def _distance(self) -> float:
@@ -439,7 +439,7 @@ class LdAlcEnv(gym.Env):
         return out
 
     def _observation(self) -> dict[str, Any]:
-        sim, spec = self.sim, self.spec_
+        sim, spec = self.sim, self._spec
         assert sim is not None and spec is not None
         score = None
         if self._score_fn is not None:
@@ -459,7 +459,7 @@ class LdAlcEnv(gym.Env):
     def _info(self) -> dict[str, Any]:
         from alcon.eval.metrics import soft_spl, spl
 
-        sim, spec = self.sim, self.spec_
+        sim, spec = self.sim, self._spec
         assert sim is not None and spec is not None
         dtg = self._d
         info: dict[str, Any] = {
@@ -480,7 +480,7 @@ class LdAlcEnv(gym.Env):
     @property
     def episode_spec(self) -> EpisodeSpec | None:
         """The current episode's :class:`EpisodeSpec` (ground truth: not for the agent)."""
-        return self.spec_
+        return self._spec
 
     # ------------------------------------------------------------------ rendering
 
@@ -488,7 +488,7 @@ class LdAlcEnv(gym.Env):
         if self.render_mode is None:
             gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array' to make")
             return None
-        sim, spec = self.sim, self.spec_
+        sim, spec = self.sim, self._spec
         if sim is None or spec is None:
             raise AlconError("call reset() before render()")
         from alcon.eval import render

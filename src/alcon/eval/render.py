@@ -1,0 +1,519 @@
+"""Pictures of LD-ALC episodes: one frame per decision, as a GIF or a PNG (SPEC §13 ``alcon render``).
+
+A frame shows, on the map frame (x right, y up):
+
+- the ground truth, faint, where the robot has not looked yet;
+- the internal map (known free white, known occupied near-black);
+- the frontier cells of the decision (blue);
+- the planner's score map as a heat overlay, when the planner has one;
+- each candidate's prior disk of radius K around its predicted PVP (orange ring, cross);
+- the true target box and the true PVP (green);
+- the path so far (red), the start (square), the robot and its heading (navy);
+- the current subgoal (magenta diamond);
+- a title: planner, decision index, path length and success.
+
+Drawing is numpy plus Pillow (a core dependency): the map layers are rasterised at one pixel per
+cell and scaled, the markers are drawn at sub-pixel positions with ``ImageDraw``. The same
+:class:`EpisodeCanvas` draws the frames of ``alcon render`` and the ``rgb_array`` frames of the
+Gymnasium env (:mod:`alcon.sim.env`). GIF and PNG files are encoded by Pillow and written
+atomically (temporary file, then rename).
+
+:func:`render_episode` runs the episode through :func:`alcon.eval.runner.run_episode`, whose trace
+callback is called with ``(sim, decision, subgoal)`` before each decision is executed and once at the
+end with ``subgoal`` None, so a GIF has one frame per decision plus the final frame. Each frame is a
+:class:`FrameState` snapshot: the known window of the internal map is copied, not the full grid.
+"""
+
+from __future__ import annotations
+
+import io
+import math
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+from PIL import Image, ImageDraw, ImageFont
+
+from alcon._io import atomic_write_bytes
+from alcon.errors import AlconError
+from alcon.planning.decision import Decision, Subgoal
+from alcon.sim.episodes import EpisodeSpec
+from alcon.sim.prior import Prior
+from alcon.sim.scene import Scene
+from alcon.world.grid import FREE, OCCUPIED
+
+MAX_IMAGE_PX: int = 800
+"""Default size of the map area's longer side, in pixels."""
+MAX_CELL_PX: float = 8.0
+"""A cell is never drawn larger than this many pixels."""
+GIF_FRAME_MS: int = 400
+"""Display time of one GIF frame."""
+GIF_LAST_FRAME_MS: int = 2000
+"""Display time of the final GIF frame."""
+MARGIN_M: float = 1.0
+"""Margin around the region of interest when a frame is cropped."""
+FORMATS: tuple[str, ...] = (".gif", ".png")
+
+# RGB colours of the layers.
+TRUTH_FREE = (232, 232, 236)
+TRUTH_OCCUPIED = (190, 190, 198)
+TRUTH_UNKNOWN = (214, 214, 220)
+KNOWN_FREE = (255, 255, 255)
+KNOWN_OCCUPIED = (35, 35, 40)
+FRONTIER = (30, 120, 255)
+PATH = (220, 30, 30)
+ROBOT = (20, 30, 110)
+SUBGOAL = (220, 0, 200)
+PRIOR = (255, 140, 0)
+TARGET = (0, 150, 60)
+TEXT = (20, 20, 20)
+BACKGROUND = (250, 250, 250)
+
+LEGEND: tuple[tuple[str, tuple[int, int, int]], ...] = (
+    ("path", PATH),
+    ("robot", ROBOT),
+    ("frontier", FRONTIER),
+    ("subgoal", SUBGOAL),
+    ("prior K / predicted PVP", PRIOR),
+    ("target / true PVP", TARGET),
+)
+
+Crop = tuple[int, int, int, int]
+"""(row0, row1, col0, col1) of the grid: rows row0..row1-1, columns col0..col1-1."""
+
+
+@dataclass(frozen=True, eq=False)
+class FrameState:
+    """What one frame shows: a snapshot of the episode at a decision."""
+
+    decision: int
+    """Decision index (the number of decisions made before this frame)."""
+    offset: tuple[int, int]
+    """Grid cell of ``internal[0, 0]``."""
+    internal: NDArray[np.uint8]
+    """The internal map inside its known window (a copy)."""
+    cell: tuple[int, int]
+    """Robot cell."""
+    yaw_rad: float
+    """Robot heading."""
+    trajectory: NDArray[np.int64]
+    """``(n, 2)`` cells driven so far, from the start."""
+    frontiers: NDArray[np.int64]
+    """``(m, 2)`` frontier cells of the decision."""
+    subgoal: tuple[int, int] | None
+    """The subgoal chosen at this decision; None on the final frame."""
+    path_m: float
+    """Path length so far (m)."""
+    success: bool
+    """Whether the target has been recognised."""
+    final: bool
+    """Whether this is the last frame of the episode."""
+    score: NDArray[np.uint8] | None = None
+    """Score map inside the same window as ``internal``, or None."""
+
+    @property
+    def window(self) -> Crop:
+        r0, c0 = self.offset
+        return r0, r0 + self.internal.shape[0], c0, c0 + self.internal.shape[1]
+
+
+def _frontier_cells(decision: Decision) -> NDArray[np.int64]:
+    clusters = decision.frontiers
+    if not clusters:
+        return np.zeros((0, 2), np.int64)
+    return np.concatenate([f.cells for f in clusters]).astype(np.int64)
+
+
+def snapshot(
+    sim: Any,
+    decision: Decision | None,
+    subgoal: Subgoal | tuple[int, int] | None,
+    score: NDArray[np.uint8] | None = None,
+    final: bool = False,
+) -> FrameState:
+    """Copy what a frame needs from a :class:`~alcon.sim.simulation.Simulation` and its decision.
+
+    ``score`` is a score map of the full grid's shape (or None); it is cropped like the internal map.
+    """
+    rows, cols = sim.internal.known_window()
+    if rows.stop <= rows.start or cols.stop <= cols.start:
+        rows, cols = slice(sim.cell[0], sim.cell[0] + 1), slice(sim.cell[1], sim.cell[1] + 1)
+    internal = sim.internal.grid.cells[rows, cols].copy()
+    cropped = None if score is None else np.asarray(score, dtype=np.uint8)[rows, cols].copy()
+    goal = subgoal.cell if isinstance(subgoal, Subgoal) else subgoal
+    return FrameState(
+        decision=int(sim.decisions),
+        offset=(rows.start, cols.start),
+        internal=internal,
+        cell=(int(sim.cell[0]), int(sim.cell[1])),
+        yaw_rad=float(sim.yaw_rad),
+        trajectory=np.asarray(sim.trajectory, dtype=np.int64).reshape(-1, 2),
+        frontiers=_frontier_cells(decision) if decision is not None else np.zeros((0, 2), np.int64),
+        subgoal=None if goal is None else (int(goal[0]), int(goal[1])),
+        path_m=float(sim.path_m),
+        success=bool(sim.success),
+        final=final,
+        score=cropped,
+    )
+
+
+def _font(size: int) -> Any:
+    try:
+        return ImageFont.load_default(size=size)
+    except TypeError:  # Pillow < 10.1: the fixed bitmap font
+        return ImageFont.load_default()
+
+
+def heat_colour(values: NDArray[np.floating]) -> NDArray[np.float64]:
+    """A black-body-like ramp for values in [0, 1]: dark red, red, orange, yellow."""
+    v = np.clip(np.asarray(values, dtype=np.float64), 0.0, 1.0)[..., None]
+    lo = np.array([150.0, 0.0, 0.0])
+    mid = np.array([255.0, 60.0, 0.0])
+    hi = np.array([255.0, 230.0, 40.0])
+    return np.where(v < 0.5, lo + (mid - lo) * (v / 0.5), mid + (hi - mid) * ((v - 0.5) / 0.5))
+
+
+class EpisodeCanvas:
+    """A fixed-size drawing surface for one episode: the true map, a crop of it, and a scale.
+
+    ``crop`` defaults to the whole grid; it may reach past the grid (the outside is drawn as
+    unknown), so that a predicted PVP off the map stays in view. ``max_px`` bounds the longer side
+    of the map area; small maps are enlarged up to :data:`MAX_CELL_PX` pixels per cell, large ones
+    shrunk. Markers are clipped to the map area.
+    """
+
+    TITLE_PX = 40
+    LEGEND_PX = 20
+
+    def __init__(
+        self,
+        scene: Scene,
+        spec: EpisodeSpec,
+        prior: Prior,
+        planner: str,
+        crop: Crop | None = None,
+        max_px: int = MAX_IMAGE_PX,
+    ):
+        self.scene, self.spec, self.prior, self.planner = scene, spec, prior, planner
+        grid = scene.grid
+        h, w = grid.shape
+        if crop is None:
+            crop = (0, h, 0, w)
+        r0, r1, c0, c1 = (int(v) for v in crop)
+        self.crop: Crop = (r0, max(r1, r0 + 1), c0, max(c1, c0 + 1))
+        r0, r1, c0, c1 = self.crop
+        self.rows, self.cols = r1 - r0, c1 - c0
+        self.scale = min(MAX_CELL_PX, max_px / max(self.rows, self.cols))
+        self.map_w = max(1, int(round(self.cols * self.scale)))
+        self.map_h = max(1, int(round(self.rows * self.scale)))
+        self._font = _font(13)
+        self._font_small = _font(11)
+        measure = ImageDraw.Draw(Image.new("RGB", (1, 1)))
+        legend_w = 6 + sum(25 + int(measure.textlength(name, font=self._font_small)) for name, _ in LEGEND)
+        self.width = max(self.map_w, legend_w, 360)
+        self.height = self.map_h + self.TITLE_PX + self.LEGEND_PX
+        self.x0 = (self.width - self.map_w) // 2
+        """Left edge of the map area (the map is centred when the legend is wider)."""
+        base = np.empty((self.rows, self.cols, 3), np.float64)
+        base[:] = TRUTH_UNKNOWN
+        ir0, ir1, ic0, ic1 = max(r0, 0), min(r1, h), max(c0, 0), min(c1, w)
+        if ir1 > ir0 and ic1 > ic0:
+            truth = grid.cells[ir0:ir1, ic0:ic1]
+            view = base[ir0 - r0 : ir1 - r0, ic0 - c0 : ic1 - c0]
+            view[truth == FREE] = TRUTH_FREE
+            view[truth == OCCUPIED] = TRUTH_OCCUPIED
+        self._truth_rgb = base
+
+    # -- geometry (pixels of the map area, v from its top) ------------------------------------
+
+    def cell_px(self, cells: Any) -> NDArray[np.float64]:
+        """Pixel (u, v) of the centres of grid ``cells`` ``(..., 2)`` in the map area."""
+        rc = np.asarray(cells, dtype=np.float64)
+        _, r1, c0, _ = self.crop
+        return np.stack([(rc[..., 1] - c0 + 0.5) * self.scale, (r1 - rc[..., 0] - 0.5) * self.scale], axis=-1)
+
+    def world_px(self, xy: Any) -> NDArray[np.float64]:
+        """Pixel (u, v) of world points ``(..., 2)`` (metres) in the map area."""
+        p = np.asarray(xy, dtype=np.float64)
+        frame = self.scene.grid.frame
+        _, r1, c0, _ = self.crop
+        col = (p[..., 0] - frame.origin_xy[0]) / frame.resolution_m
+        row = (p[..., 1] - frame.origin_xy[1]) / frame.resolution_m
+        return np.stack([(col - c0) * self.scale, (r1 - row) * self.scale], axis=-1)
+
+    def metres_px(self, metres: float) -> float:
+        return metres / self.scene.grid.resolution_m * self.scale
+
+    # -- layers -------------------------------------------------------------------------------
+
+    def _raster(self, state: FrameState) -> NDArray[np.uint8]:
+        """Map layers at one pixel per crop cell, row 0 = min y (flipped later)."""
+        rgb = self._truth_rgb.copy()
+        r0, r1, c0, c1 = self.crop
+        wr0, wr1, wc0, wc1 = state.window
+        ir0, ir1, ic0, ic1 = max(r0, wr0), min(r1, wr1), max(c0, wc0), min(c1, wc1)
+        if ir1 > ir0 and ic1 > ic0:
+            known = state.internal[ir0 - wr0 : ir1 - wr0, ic0 - wc0 : ic1 - wc0]
+            view = rgb[ir0 - r0 : ir1 - r0, ic0 - c0 : ic1 - c0]
+            view[known == FREE] = KNOWN_FREE
+            view[known == OCCUPIED] = KNOWN_OCCUPIED
+            if state.score is not None:
+                score = state.score[ir0 - wr0 : ir1 - wr0, ic0 - wc0 : ic1 - wc0].astype(np.float64) / 255.0
+                hot = score > 0
+                if hot.any():
+                    alpha = (0.25 + 0.55 * score[hot])[:, None]
+                    view[hot] = (1 - alpha) * view[hot] + alpha * heat_colour(score[hot])
+        f = state.frontiers
+        if len(f):
+            f = f[(f[:, 0] >= r0) & (f[:, 0] < r1) & (f[:, 1] >= c0) & (f[:, 1] < c1)]
+            rgb[f[:, 0] - r0, f[:, 1] - c0] = FRONTIER
+        return np.clip(np.rint(rgb), 0, 255).astype(np.uint8)
+
+    def _map_image(self, state: FrameState) -> Image.Image:
+        raster = np.ascontiguousarray(self._raster(state)[::-1])
+        img = Image.fromarray(raster, "RGB")
+        resample = Image.Resampling.NEAREST if self.scale >= 1 else Image.Resampling.BOX
+        img = img.resize((self.map_w, self.map_h), resample)
+        self._markers(ImageDraw.Draw(img), state)
+        return img
+
+    def _markers(self, d: ImageDraw.ImageDraw, state: FrameState) -> None:
+        dot = max(2.5, 0.15 * self.metres_px(1.0))
+        line = max(1, int(round(min(3.0, 0.4 * self.scale + 0.6))))
+        # Prior disks and predicted PVPs.
+        for (px, py), k in zip(self.prior.predictions_xy, self.prior.k_m):
+            u, v = self.world_px((px, py))
+            rad = self.metres_px(k)
+            if rad >= 1:
+                d.ellipse([u - rad, v - rad, u + rad, v + rad], outline=PRIOR, width=line)
+            d.line([u - dot, v - dot, u + dot, v + dot], fill=PRIOR, width=line + 1)
+            d.line([u - dot, v + dot, u + dot, v - dot], fill=PRIOR, width=line + 1)
+        # True target boxes and PVPs.
+        for t in self.spec.targets:
+            (cx, cy), (sx, sy) = t.target_xy, t.target_size_xy
+            (u0, v0), (u1, v1) = self.world_px([(cx - sx / 2, cy + sy / 2), (cx + sx / 2, cy - sy / 2)])
+            d.rectangle([u0, v0, max(u1, u0 + 1), max(v1, v0 + 1)], outline=TARGET, width=line + 1)
+            u, v = self.cell_px(t.pvp_cell)
+            d.ellipse([u - dot, v - dot, u + dot, v + dot], fill=TARGET)
+        # Path so far and start.
+        if len(state.trajectory) >= 2:
+            d.line([tuple(p) for p in self.cell_px(state.trajectory)], fill=PATH, width=line, joint="curve")
+        u, v = self.cell_px(self.spec.start_cell)
+        d.rectangle([u - dot, v - dot, u + dot, v + dot], outline=PATH, width=line)
+        # Subgoal.
+        if state.subgoal is not None:
+            u, v = self.cell_px(state.subgoal)
+            r = dot * 1.6
+            d.polygon([(u, v - r), (u + r, v), (u, v + r), (u - r, v)], outline=SUBGOAL, width=line + 1)
+        # Robot and heading.
+        u, v = self.cell_px(state.cell)
+        r = max(3.0, self.metres_px(0.18))
+        hl = max(2.5 * r, self.metres_px(0.5))
+        d.line([u, v, u + hl * math.cos(state.yaw_rad), v - hl * math.sin(state.yaw_rad)], fill=ROBOT, width=line + 1)
+        d.ellipse([u - r, v - r, u + r, v + r], fill=ROBOT)
+
+    def draw(self, state: FrameState, title: str | None = None) -> NDArray[np.uint8]:
+        """The frame as an ``(H, W, 3)`` uint8 array; H and W are the same for every frame."""
+        canvas = Image.new("RGB", (self.width, self.height), BACKGROUND)
+        canvas.paste(self._map_image(state), (self.x0, self.TITLE_PX))
+        d = ImageDraw.Draw(canvas)
+        head, _, sub = (title if title is not None else self.title(state)).partition("\n")
+        d.text((6, 3), head, fill=TEXT, font=self._font)
+        d.text((6, 21), sub, fill=TEXT, font=self._font_small)
+        x, y = 6, self.height - self.LEGEND_PX + 4
+        for name, colour in LEGEND:
+            d.rectangle([x, y + 2, x + 9, y + 11], fill=colour)
+            x += 13
+            d.text((x, y), name, fill=TEXT, font=self._font_small)
+            x += int(d.textlength(name, font=self._font_small)) + 12
+        return np.asarray(canvas, dtype=np.uint8).copy()
+
+    def title(self, state: FrameState) -> str:
+        """``planner | decision i | path p m | status`` over ``workspace | episode | K | shortest``."""
+        if state.success:
+            status = "success"
+        elif state.final:
+            status = "failed"
+        else:
+            status = "searching"
+        head = f"{self.planner} | decision {state.decision} | path {state.path_m:.1f} m | {status}"
+        ks = ", ".join(f"{k:.2f}" for k in self.prior.k_m)
+        name = self.spec.workspace if self.spec.workspace.startswith("procedural:") else Path(self.spec.workspace).name
+        sub = f"{name} | episode {self.spec.episode} (seed {self.spec.seed}) | K {ks} m | shortest {self.spec.shortest_m:.1f} m"
+        return f"{head}\n{sub}"
+
+
+def episode_crop(scene: Scene, spec: EpisodeSpec, prior: Prior, states: Sequence[FrameState], margin_m: float = MARGIN_M) -> Crop:
+    """The part of the plane an episode's frames need: every known window, the start, the targets,
+    the true PVPs and the prior disks, plus ``margin_m``; it may reach past the grid."""
+    frame = scene.grid.frame
+    boxes: list[Crop] = [s.window for s in states]
+    r, c = spec.start_cell
+    boxes.append((r, r + 1, c, c + 1))
+    for t in spec.targets:
+        (cx, cy), (sx, sy) = t.target_xy, t.target_size_xy
+        (a0, b0), (a1, b1) = frame.world_to_cell([(cx - sx / 2, cy - sy / 2), (cx + sx / 2, cy + sy / 2)])
+        boxes.append((int(a0), int(a1) + 1, int(b0), int(b1) + 1))
+        boxes.append((t.pvp_cell[0], t.pvp_cell[0] + 1, t.pvp_cell[1], t.pvp_cell[1] + 1))
+    for (px, py), k in zip(prior.predictions_xy, prior.k_m):
+        (a0, b0), (a1, b1) = frame.world_to_cell([(px - k, py - k), (px + k, py + k)])
+        boxes.append((int(a0), int(a1) + 1, int(b0), int(b1) + 1))
+    pad = int(math.ceil(margin_m / frame.resolution_m))
+    arr = np.array(boxes)
+    return int(arr[:, 0].min() - pad), int(arr[:, 1].max() + pad), int(arr[:, 2].min() - pad), int(arr[:, 3].max() + pad)
+
+
+# --------------------------------------------------------------------------------------------------
+# Files
+
+
+def encode_png(frame: NDArray[np.uint8]) -> bytes:
+    buf = io.BytesIO()
+    Image.fromarray(frame, "RGB").save(buf, format="PNG", optimize=True)
+    return buf.getvalue()
+
+
+def encode_gif(frames: Sequence[NDArray[np.uint8]], frame_ms: int = GIF_FRAME_MS, last_ms: int = GIF_LAST_FRAME_MS) -> bytes:
+    """An animated, looping GIF; every frame gets its own adaptive palette."""
+    if not frames:
+        raise ValueError("no frames to encode")
+    images = [Image.fromarray(f, "RGB").quantize(colors=255, method=Image.Quantize.MEDIANCUT) for f in frames]
+    durations = [frame_ms] * (len(images) - 1) + [last_ms]
+    buf = io.BytesIO()
+    images[0].save(buf, format="GIF", save_all=True, append_images=images[1:], duration=durations, loop=0, disposal=1)
+    return buf.getvalue()
+
+
+def write_frames(path: str | Path, frames: Sequence[NDArray[np.uint8]]) -> Path:
+    """Write ``frames`` as an animated GIF, or the last one as a PNG, by the suffix of ``path``; atomic."""
+    path = Path(path)
+    suffix = path.suffix.lower()
+    if suffix not in FORMATS:
+        raise AlconError("output must end in .gif or .png", source=path)
+    if not path.parent.is_dir():
+        raise AlconError("folder does not exist", source=path.parent)
+    data = encode_gif(frames) if suffix == ".gif" else encode_png(frames[-1])
+    atomic_write_bytes(path, data)
+    return path
+
+
+# --------------------------------------------------------------------------------------------------
+# Episodes
+
+
+def _score_of(planner: Any, decision: Decision, shape: tuple[int, int]) -> NDArray[np.uint8] | None:
+    """The planner's score map in full-grid shape, if it has one.
+
+    ``planner.score_map`` may be an array (full grid, or the decision's window), an object with
+    ``.cells``, or a method taking the decision and returning either. Anything else: no overlay.
+    """
+    attr = getattr(planner, "score_map", None)
+    if attr is None:
+        return None
+    value = attr(decision) if callable(attr) else attr
+    value = getattr(value, "cells", value)
+    if value is None:
+        return None
+    arr = np.asarray(value)
+    if arr.ndim != 2:
+        return None
+    arr = np.clip(arr, 0, 255).astype(np.uint8)
+    if arr.shape == shape:
+        return arr
+    if arr.shape == decision.cells.shape:
+        out = np.zeros(shape, np.uint8)
+        r0, c0 = (int(v) for v in decision.offset)
+        out[r0 : r0 + arr.shape[0], c0 : c0 + arr.shape[1]] = arr
+        return out
+    return None
+
+
+@contextmanager
+def _capture_planners() -> Iterator[list[Any]]:
+    """The planner instances that :func:`alcon.eval.runner.run_episode` makes, while inside.
+
+    ``run_episode`` builds its planner itself and its trace does not receive it; wrapping the
+    runner's ``make_planner`` is how the score-map overlay reaches the planner (single-threaded use).
+    """
+    from alcon.eval import runner
+
+    made: list[Any] = []
+    original = runner.make_planner
+
+    def make(name: str) -> Any:
+        planner = original(name)
+        made.append(planner)
+        return planner
+
+    runner.make_planner = make
+    try:
+        yield made
+    finally:
+        runner.make_planner = original
+
+
+@dataclass(frozen=True)
+class RenderResult:
+    """What :func:`render_episode` did."""
+
+    path: Path
+    """The file written."""
+    frames: int
+    """Frames drawn (one per decision plus the final one)."""
+    row: dict[str, object]
+    """The episode's ``episodes.sqlite`` row."""
+
+
+def record_episode(config: Any, spec: EpisodeSpec, planner: str) -> tuple[list[FrameState], dict[str, object]]:
+    """Run one episode and keep a :class:`FrameState` per decision plus the final state."""
+    from alcon.eval.runner import run_episode
+
+    states: list[FrameState] = []
+    with _capture_planners() as made:
+
+        def trace(sim: Any, decision: Decision, subgoal: Subgoal | None) -> None:
+            score = None
+            if made:
+                try:
+                    score = _score_of(made[-1], decision, sim.internal.grid.shape)
+                except Exception:  # an overlay must never break the episode
+                    score = None
+            states.append(snapshot(sim, decision, subgoal, score, final=subgoal is None))
+
+        row = run_episode(config, spec, planner, trace=trace)
+    return states, row
+
+
+def render_episode(
+    config: Any,
+    spec: EpisodeSpec,
+    planner: str,
+    out: str | Path,
+    max_px: int = MAX_IMAGE_PX,
+    progress: Callable[[int], None] | None = None,
+) -> RenderResult:
+    """Run ``planner`` on ``spec`` (a :class:`~alcon.eval.runner.RunConfig` ``config``) and write
+    ``out``: a GIF with one frame per decision, or a PNG of the final frame."""
+    from alcon.eval.runner import scene_for
+
+    out = Path(out)
+    if out.suffix.lower() not in FORMATS:
+        raise AlconError("output must end in .gif or .png", source=out)
+    if not out.parent.is_dir():
+        raise AlconError("folder does not exist", source=out.parent)
+    states, row = record_episode(config, spec, planner)
+    scene = scene_for(spec.workspace, config.furnish_seed)
+    prior = spec.prior(scene)
+    canvas = EpisodeCanvas(scene, spec, prior, planner, episode_crop(scene, spec, prior, states), max_px)
+    keep = states if out.suffix.lower() == ".gif" else states[-1:]
+    frames = []
+    for i, state in enumerate(keep):
+        frames.append(canvas.draw(state))
+        if progress is not None:
+            progress(i)
+    write_frames(out, frames)
+    return RenderResult(out, len(frames), row)
