@@ -14,14 +14,11 @@ DEFAULT_PROCEDURAL_HOMES = 16
 DEFAULT_EPISODES = 20
 
 
-def _add_benchmark(sub: argparse._SubParsersAction) -> None:
-    from alcon.eval.planners import PLANNER_NAMES
-
-    p = sub.add_parser("benchmark", help="run planners on identical LD-ALC episodes and report SPL with 95%% CIs",
-                       description="Run planners on identical LD-ALC episodes; write summary.json, episodes.sqlite and report.md.")
+def _run_options(p: argparse.ArgumentParser, planners: str, out: str) -> None:
+    """The options shared by ``benchmark`` and ``study``."""
     p.add_argument("--workspaces", nargs="+", metavar="PATH", default=None,
                    help=f"map YAML files or folders of them (default: {DEFAULT_PROCEDURAL_HOMES} procedural homes)")
-    p.add_argument("--planners", default=",".join(PLANNER_NAMES), help="comma-separated planner names (default: all)")
+    p.add_argument("--planners", default=planners, help=f"comma-separated planner names (default: {planners})")
     p.add_argument("--episodes", type=int, default=DEFAULT_EPISODES, help="number of episodes, each run by every planner")
     p.add_argument("--seed", type=int, default=0, help="benchmark seed: same seed, same episodes")
     p.add_argument("--k-min", type=float, default=0.5, metavar="M", help="lower bound of the prior uncertainty K (m)")
@@ -32,16 +29,24 @@ def _add_benchmark(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--workers", type=int, default=2, metavar="W", help="worker processes for the process and ray backends")
     p.add_argument("--address", default=None, metavar="ADDR", help="address of a running Ray cluster (ray backend)")
     p.add_argument("--no-furnish", action="store_true", help="do not add furniture to real maps")
-    p.add_argument("--out", type=Path, default=Path("alcon-benchmark"), metavar="DIR", help="output folder (default: ./alcon-benchmark)")
+    p.add_argument("--out", type=Path, default=Path(out), metavar="DIR", help=f"output folder (default: ./{out})")
     p.add_argument("--resume", action="store_true", help="continue an interrupted run in --out")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+def _add_benchmark(sub: argparse._SubParsersAction) -> None:
+    from alcon.eval.planners import PLANNER_NAMES
+
+    p = sub.add_parser("benchmark", help="run planners on identical LD-ALC episodes and report SPL with 95%% CIs",
+                       description="Run planners on identical LD-ALC episodes; write summary.json, episodes.sqlite and report.md.")
+    _run_options(p, ",".join(PLANNER_NAMES), "alcon-benchmark")
     p.set_defaults(func=_benchmark)
 
 
-def _benchmark(args: argparse.Namespace) -> int:
-    from alcon.eval.benchmark import BenchmarkConfig, run_benchmark
+def _benchmark_config(args: argparse.Namespace):  # -> alcon.eval.benchmark.BenchmarkConfig
+    """Check the shared options and every map, before anything is written."""
+    from alcon.eval.benchmark import BenchmarkConfig
     from alcon.eval.planners import parse_planners
-    from alcon.eval.report import results_table
     from alcon.eval.runner import RunConfig
     from alcon.sim.episodes import EpisodeConfig
     from alcon.world.catalog import procedural_names
@@ -60,29 +65,75 @@ def _benchmark(args: argparse.Namespace) -> int:
     episode = EpisodeConfig(
         k_min_m=args.k_min, k_max_m=args.k_max, prior_failure_rate=args.prior_failure_rate, n_targets=args.targets
     )
-    if not args.workspaces or args.no_furnish:
-        furnish_seed = None if args.no_furnish else 0
-    else:
-        furnish_seed = 0
-    config = BenchmarkConfig(
+    furnish_seed = None if args.no_furnish else 0
+    _check_workspaces(names, furnish_seed)
+    return BenchmarkConfig(
         run=RunConfig(names, args.seed, episode, furnish_seed), planners=planners, episodes=args.episodes,
         out=args.out, backend=args.backend, workers=args.workers, resume=args.resume,
         ray_address=args.address, progress=not args.quiet,
     )
-    _check_workspaces(names, furnish_seed)
-    summary = run_benchmark(config)
+
+
+def _benchmark(args: argparse.Namespace) -> int:
+    from alcon.eval.benchmark import run_benchmark
+    from alcon.eval.report import results_table
+
+    summary = run_benchmark(_benchmark_config(args))
     print(results_table(summary))
     b = summary["budget"]
     print(f"budget: {b['decisions']} decisions or {b['path_m']} m per episode; results in {args.out}/")  # type: ignore[index]
     return 0
 
 
+def _add_study(sub: argparse._SubParsersAction) -> None:
+    from alcon.eval.planners import PLANNER_NAMES, RULE_VARIANTS
+
+    p = sub.add_parser("study", help="the SPL-vs-K sweep and the prior-failure study, with reports and figures",
+                       description="Run a study: several benchmarks or a binned analysis, written as report.md plus PNG figures.")
+    studies = p.add_subparsers(dest="study", metavar="STUDY", required=True)
+    every = ",".join(n for n in PLANNER_NAMES if n != "alcon") + "," + ",".join(RULE_VARIANTS)
+    k = studies.add_parser("k-sweep", help="SPL per K bin for every planner and every w_ALC rule",
+                           description="SPL against K (bins 0.5-1, 1-2, 2-4, 4-6 m) with CI bands, and w_ALC(K) per rule.")
+    _run_options(k, every, "alcon-k-sweep")
+    k.set_defaults(func=_study_k)
+    f = studies.add_parser("prior-failure", help="SPL against the catastrophic prior-failure rate",
+                           description="One benchmark per prior-failure rate on the same seeds; SPL against the rate.")
+    _run_options(f, ",".join(PLANNER_NAMES), "alcon-prior-failure")
+    f.add_argument("--rates", default="0,0.3,0.6", metavar="P,P,...", help="comma-separated failure rates (default: 0,0.3,0.6)")
+    f.set_defaults(func=_study_failure)
+
+
+def _study_k(args: argparse.Namespace) -> int:
+    from alcon.eval.study import k_sweep
+
+    print(f"report: {k_sweep(_benchmark_config(args))}")
+    return 0
+
+
+def _study_failure(args: argparse.Namespace) -> int:
+    from alcon.eval.study import prior_failure
+
+    try:
+        rates = [float(r) for r in args.rates.split(",") if r.strip()]
+    except ValueError:
+        raise AlconError(f"--rates must be comma-separated numbers, got '{args.rates}'") from None
+    if not rates or any(not 0.0 <= r <= 1.0 for r in rates):
+        raise AlconError(f"--rates must be failure rates in [0, 1], got '{args.rates}'")
+    print(f"report: {prior_failure(_benchmark_config(args), rates)}")
+    return 0
+
+
 def _check_workspaces(names: Sequence[str], furnish_seed: int | None) -> None:
     """Open every workspace up front, so a bad map is refused before any output is written."""
     from alcon.world.catalog import open_workspace
+    from alcon.world.traversability import ROBOT_RADIUS_M, traversable_mask
 
     for name in names:
-        open_workspace(name, furnish_seed)
+        ws = open_workspace(name, furnish_seed)
+        if not traversable_mask(ws.grid).any():
+            raise AlconError(
+                f"map has no traversable cell (no free cell {ROBOT_RADIUS_M} m clear of walls and unknown space)", source=name
+            )
 
 
 def _add_train(sub: argparse._SubParsersAction) -> None:
@@ -236,6 +287,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"alcon {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     _add_benchmark(sub)
+    _add_study(sub)
     _add_train(sub)
     _add_render(sub)
     _add_maps(sub)
