@@ -9,6 +9,7 @@ from PIL import Image
 from alcon.cli import main
 from alcon.errors import AlconError
 from alcon.eval import render
+from alcon.eval.planners import PLANNER_NAMES
 from alcon.eval.runner import RunConfig, episode_spec, run_episode, scene_for
 from alcon.planning.decision import Decision
 from alcon.sim.simulation import Simulation
@@ -196,3 +197,14 @@ def test_figures_without_matplotlib_raise_import_error_for_the_report(monkeypatc
     summary.update(alcon_version="0", seed=0, k_range_m=[0.5, 6.0], n_targets=1, rf_decisions=5)
     text = report.write_report(tmp_path, summary, rows).read_text()
     assert "png" not in text and "| rf |" in text
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("planner", PLANNER_NAMES)
+def test_rendering_does_not_change_the_episode(episode, tmp_path, planner):
+    """The overlay reads the planner's score map on copies of its random streams."""
+    config, spec = episode
+    result = render.render_episode(config, spec, planner, tmp_path / "ep.png")
+    plain = run_episode(config, spec, planner)
+    drop = lambda row: {k: v for k, v in row.items() if k != "decision_ms_median"}  # noqa: E731
+    assert drop(result.row) == drop(plain)

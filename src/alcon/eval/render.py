@@ -5,7 +5,8 @@ A frame shows, on the map frame (x right, y up):
 - the ground truth, faint, where the robot has not looked yet;
 - the internal map (known free white, known occupied near-black);
 - the frontier cells of the decision (blue);
-- the planner's score map as a heat overlay, when the planner has one;
+- the planner's score map as a heat overlay, when the planner has one (each cell widened to
+  0.4 m so that TFP's one-cell cues show);
 - each candidate's prior disk of radius K around its predicted PVP (orange ring, cross);
 - the true target box and the true PVP (green);
 - the path so far (red), the start (square), the robot and its heading (navy);
@@ -26,6 +27,8 @@ end with ``subgoal`` None, so a GIF has one frame per decision plus the final fr
 
 from __future__ import annotations
 
+import copy
+import inspect
 import io
 import math
 from collections.abc import Callable, Iterator, Sequence
@@ -37,6 +40,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 from PIL import Image, ImageDraw, ImageFont
+from scipy import ndimage
 
 from alcon._io import atomic_write_bytes
 from alcon.errors import AlconError
@@ -57,6 +61,8 @@ GIF_LAST_FRAME_MS: int = 2000
 MARGIN_M: float = 1.0
 """Margin around the region of interest when a frame is cropped."""
 FORMATS: tuple[str, ...] = (".gif", ".png")
+SCORE_DILATION_M: float = 0.2
+"""The score overlay shows each cell's score as a square of this half-width (m)."""
 
 # RGB colours of the layers.
 TRUTH_FREE = (232, 232, 236)
@@ -262,7 +268,10 @@ class EpisodeCanvas:
             view[known == FREE] = KNOWN_FREE
             view[known == OCCUPIED] = KNOWN_OCCUPIED
             if state.score is not None:
-                score = state.score[ir0 - wr0 : ir1 - wr0, ic0 - wc0 : ic1 - wc0].astype(np.float64) / 255.0
+                # Point scores (TFP puts each cue on one cell) are widened by SCORE_DILATION_M to be seen.
+                size = 2 * int(round(SCORE_DILATION_M / self.scene.grid.resolution_m)) + 1
+                wide = ndimage.grey_dilation(state.score, size=(size, size))
+                score = wide[ir0 - wr0 : ir1 - wr0, ic0 - wc0 : ic1 - wc0].astype(np.float64) / 255.0
                 hot = score > 0
                 if hot.any():
                     alpha = (0.25 + 0.55 * score[hot])[:, None]
@@ -405,16 +414,48 @@ def write_frames(path: str | Path, frames: Sequence[NDArray[np.uint8]]) -> Path:
 # Episodes
 
 
+def _isolated(owner: Any) -> Any:
+    """A shallow copy of ``owner`` whose random streams are private copies.
+
+    Computing a score map may draw from the planner's streams (per-detection score noise is drawn
+    on first sight); drawing from copies leaves the episode exactly as the benchmark runs it.
+    """
+    clone = copy.copy(owner)
+    for name, value in list(vars(clone).items()):
+        if isinstance(value, np.random.Generator) or isinstance(getattr(value, "rng", None), np.random.Generator):
+            setattr(clone, name, copy.deepcopy(value))
+    return clone
+
+
+def _call_score_map(method: Any, decision: Decision) -> Any:
+    """Call ``score_map`` with the observation or the decision, whichever its parameter names."""
+    try:
+        params = list(inspect.signature(method).parameters)
+    except (TypeError, ValueError):
+        params = []
+    wants_obs = bool(params) and params[0] in ("obs", "observation")
+    return method(decision.obs if wants_obs else decision)
+
+
 def _score_of(planner: Any, decision: Decision, shape: tuple[int, int]) -> NDArray[np.uint8] | None:
     """The planner's score map in full-grid shape, if it has one.
 
-    ``planner.score_map`` may be an array (full grid, or the decision's window), an object with
-    ``.cells``, or a method taking the decision and returning either. Anything else: no overlay.
+    Looked up as ``planner.score_map``, else ``planner.tfp.score_map`` (the semantic planners built
+    on TFP). It may be an array (full grid, or the decision's window), an object with ``.cells``,
+    or a method taking the observation (or the decision) and returning either; a method is called
+    on a copy of its owner with private random streams (see :func:`_isolated`). Anything else: no
+    overlay.
     """
-    attr = getattr(planner, "score_map", None)
+    owner = planner
+    if getattr(owner, "score_map", None) is None:
+        owner = getattr(planner, "tfp", None)
+    attr = getattr(owner, "score_map", None) if owner is not None else None
     if attr is None:
         return None
-    value = attr(decision) if callable(attr) else attr
+    if callable(attr):
+        value = _call_score_map(getattr(_isolated(owner), "score_map"), decision)
+    else:
+        value = attr
     value = getattr(value, "cells", value)
     if value is None:
         return None
