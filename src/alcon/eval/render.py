@@ -16,7 +16,7 @@ A frame shows, on the map frame (x right, y up):
 Drawing is numpy plus Pillow (a core dependency): the map layers are rasterised at one pixel per
 cell and scaled, the markers are drawn at sub-pixel positions with ``ImageDraw``. The same
 :class:`EpisodeCanvas` draws the frames of ``alcon render`` and the ``rgb_array`` frames of the
-Gymnasium env (:mod:`alcon.sim.env`). GIF and PNG files are encoded by Pillow and written
+Gymnasium env (:mod:`alcon.eval.env`). GIF and PNG files are encoded by Pillow and written
 atomically (temporary file, then rename).
 
 :func:`render_episode` runs the episode through :func:`alcon.eval.runner.run_episode`, whose trace

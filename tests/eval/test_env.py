@@ -13,7 +13,7 @@ gym = pytest.importorskip("gymnasium")
 from gymnasium.utils.env_checker import check_env  # noqa: E402
 
 from alcon.errors import AlconError  # noqa: E402
-from alcon.sim import env as alcon_env  # noqa: E402
+from alcon.eval import env as alcon_env  # noqa: E402
 from alcon.world.grid import FREE  # noqa: E402
 
 HOMES = ["procedural:0", "procedural:1"]
@@ -42,14 +42,14 @@ def rollout(env, seed, policy):
 def test_every_id_is_registered_and_registration_is_idempotent():
     for env_id in alcon_env.ENV_IDS:
         assert env_id in gym.registry
-        assert gym.registry[env_id].entry_point == "alcon.sim.env:LdAlcEnv"
+        assert gym.registry[env_id].entry_point == "alcon.eval.env:LdAlcEnv"
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # "Overriding environment" would be a warning
         alcon_env.register_envs()
 
 
 def test_module_colon_id_form_imports_and_makes():
-    env = gym.make("alcon.sim.env:alcon/LDALC-v0", workspaces=HOMES, score_map="none")
+    env = gym.make("alcon.eval.env:alcon/LDALC-v0", workspaces=HOMES, score_map="none")
     assert isinstance(env.unwrapped, alcon_env.LdAlcEnv)
 
 

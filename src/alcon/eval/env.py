@@ -3,14 +3,17 @@
 Importing this module registers three ids (it calls :func:`register_envs`)::
 
     import gymnasium as gym
-    import alcon.sim.env  # noqa: F401  (or: gym.register_envs(alcon.sim.env))
+    import alcon.eval.env  # noqa: F401  (or: gym.register_envs(alcon.eval.env))
 
     env = gym.make("alcon/LDALC-v0")
-    env = gym.make("alcon.sim.env:alcon/LDALC-v0")  # the same, without the import
+    env = gym.make("alcon.eval.env:alcon/LDALC-v0")  # the same, without the import
 
 Gymnasium >= 1.0 dropped the ``gymnasium.envs`` entry-point plugin system, so an id is known only
 after the module that registers it has been imported; the ``"module:id"`` form of ``make`` does the
 import itself.
+
+It lives in ``eval/`` because it runs the whole loop (simulation, the robot's Dijkstra path to
+the subgoal, optional TFP score maps and the SPL-shaped reward), like :mod:`alcon.eval.runner`.
 
 Needs the ``gym`` extra (``pip install 'alcon[gym]'``); importing without it raises
 :class:`~alcon.errors.AlconError` with that hint.
@@ -503,7 +506,7 @@ def register_envs() -> None:
     """Register the three LD-ALC ids with Gymnasium (idempotent)."""
     for env_id, kwargs in ((ENV_ID, {}), (APARTMENTS_ID, {"subset": "apartments"}), (BUILDINGS_ID, {"subset": "buildings"})):
         if env_id not in gym.registry:
-            gym.register(id=env_id, entry_point="alcon.sim.env:LdAlcEnv", kwargs=kwargs, disable_env_checker=False)
+            gym.register(id=env_id, entry_point="alcon.eval.env:LdAlcEnv", kwargs=kwargs, disable_env_checker=False)
 
 
 register_envs()
