@@ -69,17 +69,25 @@ def main() -> None:
     rows, cols = grid.shape
     obs = Observation(grid, (slice(0, rows), slice(0, cols)), robot, (float(xy[0]), float(xy[1])), 0.0, dets,
                       ("toilet",), prior, 10, np.array([robot]))
+    import torch
+
+    torch.set_num_threads(1)
     planner = make_planner(args.planner)
     planner.reset(obs, rng, truth=spec)
-    times = []
+    times, plan_times = [], []
     for _ in range(args.repeat + 3):
         t0 = time.perf_counter()
         decision = Decision(obs)
+        _ = decision.frontiers
+        t1 = time.perf_counter()
         goal = planner.plan(decision)
-        times.append((time.perf_counter() - t0) * 1e3)
-    times = times[3:]
+        t2 = time.perf_counter()
+        times.append((t2 - t0) * 1e3)
+        plan_times.append((t2 - t1) * 1e3)
+    times, plan_times = times[3:], plan_times[3:]
     known = int((grid.cells != UNKNOWN).sum())
-    print(f"{args.planner}: median {statistics.median(times):.2f} ms, p90 {np.percentile(times, 90):.2f} ms over "
+    print(f"{args.planner}: median {statistics.median(times):.2f} ms (of which the planner's own rule "
+          f"{statistics.median(plan_times):.2f} ms), p90 {np.percentile(times, 90):.2f} ms over "
           f"{args.repeat} decisions; map {rows}x{cols} cells, {known} known, {len(decision.frontiers)} frontiers; goal {goal}")
 
 

@@ -26,10 +26,11 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy import ndimage, signal
+from scipy import signal
 
 from alcon.planning.base import Planner
 from alcon.planning.decision import Decision, Subgoal
+from alcon.semantics.score_map import draw_disk
 from alcon.sim.episodes import EpisodeSpec
 from alcon.sim.observation import Observation
 from alcon.world.grid import FREE, UNKNOWN
@@ -127,7 +128,11 @@ class BeliefPlanner(Planner):
         if self.score_fn is not None:
             scores = self._scores_on(decision, lo, hi)
             if scores.any():
-                blurred = ndimage.maximum_filter(scores, footprint=_disk(c.semantic_blur_m / res) > 0)
+                # Scores are a few points: max-composite one disk per point instead of a
+                # full-window maximum filter.
+                blurred = np.zeros(scores.shape, dtype=np.uint8)
+                for rc in np.argwhere(scores > 0):
+                    draw_disk(blurred, rc, c.semantic_blur_m / res, int(scores[rc[0], rc[1]]))
                 weight *= 1.0 + c.semantic_gain * blurred / 255.0
         self.belief, self.belief_offset = weight, lo
         return weight

@@ -25,7 +25,7 @@ from alcon.learning.fusion import FusionConfig, fuse
 from alcon.learning.weights import SubgoalRegressor
 from alcon.planning.base import Planner
 from alcon.planning.decision import Decision, Subgoal
-from alcon.semantics.score_map import on_score_map
+from alcon.semantics.score_map import draw_disk, on_score_map
 from alcon.semantics.tfp import TrainingFreePlanner
 from alcon.sim.episodes import EpisodeSpec
 from alcon.sim.observation import Observation
@@ -74,12 +74,12 @@ class Canvas:
         return full_map[self.offset[0] : self.offset[0] + h, self.offset[1] : self.offset[1] + w]
 
     def disk_map(self, decision: Decision, centres_xy: list[tuple[float, float]], value: int = 255) -> NDArray[np.uint8]:
+        """The ALC score map: a disk of ``value`` and radius 2 m at each centre."""
         out = np.zeros(self.mapped.shape, dtype=np.uint8)
-        rr, cc = np.mgrid[0 : out.shape[0], 0 : out.shape[1]]
-        r_cells = ALC_DISK_RADIUS_M / self.resolution_m
         for xy in centres_xy:
-            c = decision.obs.internal.world_to_cell(xy) - self.offset
-            out[(rr - c[0]) ** 2 + (cc - c[1]) ** 2 <= r_cells**2] = value
+            centre = world_to_float_cell(decision, xy)
+            assert centre is not None
+            draw_disk(out, centre - self.offset, ALC_DISK_RADIUS_M / self.resolution_m, value)
         return out
 
 

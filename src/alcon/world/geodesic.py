@@ -37,19 +37,23 @@ class GridGraph:
         """Build the CSR graph directly, row by row, so no sort or symmetrisation is needed."""
         mask = np.ascontiguousarray(mask, dtype=bool)
         rows_n, cols_n = mask.shape
-        n = int(mask.sum())
-        padded = np.full((rows_n + 2, cols_n + 2), -1, dtype=np.int32)
-        padded[1:-1, 1:-1][mask] = np.arange(n, dtype=np.int32)
-        neighbours = np.empty((n, len(_OFFSETS)), dtype=np.int32)
-        for k, (dr, dc) in enumerate(_OFFSETS):
-            neighbours[:, k] = padded[1 + dr : rows_n + 1 + dr, 1 + dc : cols_n + 1 + dc][mask]
+        width = cols_n + 2
+        padded = np.full((rows_n + 2, width), -1, dtype=np.int32)
+        inner = padded[1:-1, 1:-1]
+        flat = np.flatnonzero(mask)
+        n = len(flat)
+        # Flat index of each node in the padded array, then one gather per neighbour offset.
+        at = (flat // cols_n + 1) * width + flat % cols_n + 1
+        padded.ravel()[at] = np.arange(n, dtype=np.int32)
+        steps = np.array([dr * width + dc for dr, dc in _OFFSETS])
+        neighbours = padded.ravel()[at[:, None] + steps[None, :]]
         valid = neighbours >= 0
         indptr = np.zeros(n + 1, dtype=np.int32)
         np.cumsum(valid.sum(axis=1), out=indptr[1:])
         weights = np.broadcast_to(_STEP_CELLS * resolution_m, neighbours.shape)[valid]
         matrix = csr_matrix((weights, neighbours[valid], indptr), shape=(n, n))
-        node_of = padded[1:-1, 1:-1].astype(np.int64)
-        return cls(mask, node_of, np.argwhere(mask), matrix)
+        node_of = inner.astype(np.int64)
+        return cls(mask, node_of, np.stack(np.divmod(flat, cols_n), axis=1), matrix)
 
     def field(self, sources: ArrayLike, limit_m: float = np.inf) -> GeodesicField:
         """Distances from the nearest of ``sources`` (``(k, 2)`` cells on the mask)."""

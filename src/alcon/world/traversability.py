@@ -45,7 +45,11 @@ def traversable_mask(
     """
     free = grid.cells == FREE
     blocking = ~free if unknown_blocks else grid.cells == OCCUPIED
-    near = ndimage.binary_dilation(blocking, structure=robot_footprint(radius_m, grid.resolution_m))
+    footprint = robot_footprint(radius_m, grid.resolution_m)
+    if footprint.all():  # a square (0.18 m at 0.1 m cells: 3 x 3): a separable maximum filter
+        near = ndimage.maximum_filter(blocking, size=footprint.shape, mode="constant", cval=False)
+    else:
+        near = ndimage.binary_dilation(blocking, structure=footprint)
     return free & ~near
 
 
