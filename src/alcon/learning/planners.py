@@ -170,6 +170,8 @@ class LearnedAlc(Planner):
         best: NDArray[np.float64] | None = None
         for xy in decision.obs.prior.predictions_xy:
             scores = canvas.disk_map(decision, [xy])
+            if not scores.any():
+                continue  # the disk lies outside the map: f_ALC would see an empty input
             p = np.asarray(self.model.predict_cell(scores, canvas.mapped, decision.resolution_m)) + canvas.offset
             if in_map(decision, p) and (best is None or np.hypot(*(p - robot)) < np.hypot(*(best - robot))):
                 best = p

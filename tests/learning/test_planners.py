@@ -1,0 +1,76 @@
+"""The learned planners ``alc`` and ``alcon`` on a hand-drawn map (SPEC §10, §11).
+
+The map (51 x 161 cells) is a known corridor, rows 21..29 x cols 40..120, open at both ends, so its
+two frontiers are the columns 40 (west) and 120 (east). The robot stands at (25, 80).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+pytest.importorskip("torch")
+
+from alcon.learning.fusion import FusionConfig  # noqa: E402
+from alcon.learning.planners import Alcon, LearnedAlc, snap_to_frontier  # noqa: E402
+from alcon.planning.decision import Decision  # noqa: E402
+from alcon.semantics.embeddings import TableSimilarity  # noqa: E402
+from alcon.semantics.tfp import TrainingFreePlanner  # noqa: E402
+from alcon.learning.planners import LearnedOn  # noqa: E402
+from alcon.sim.observation import Observation  # noqa: E402
+from alcon.sim.prior import Drift, Prior  # noqa: E402
+from alcon.world.grid import FREE, OCCUPIED, UNKNOWN, Grid  # noqa: E402
+
+ROBOT = (25, 80)
+
+
+def xy(cell: tuple[float, float]) -> tuple[float, float]:
+    return ((cell[1] + 0.5) * 0.1, (cell[0] + 0.5) * 0.1)
+
+
+def decision(pred_cell: tuple[float, float], k_m: float = 1.0) -> Decision:
+    cells = np.full((51, 161), UNKNOWN, dtype=np.uint8)
+    cells[20, 39:122] = OCCUPIED
+    cells[30, 39:122] = OCCUPIED
+    cells[21:30, 40:121] = FREE
+    grid = Grid.from_cells(cells)
+    prior = Prior(grid, Drift((0.0, 0.0), (0.0, 0.0), 0.0), (xy(pred_cell),), (k_m,))
+    obs = Observation(grid, (slice(0, 51), slice(0, 161)), ROBOT, xy(ROBOT), 0.0, (), ("toilet",), prior, 5,
+                      np.array([ROBOT]))
+    return Decision(obs)
+
+
+def test_snap_takes_the_frontier_cell_nearest_the_point() -> None:
+    d = decision((25, 130))
+    assert snap_to_frontier(d, np.array([23.0, 137.0])).cell == (23, 120)
+    assert snap_to_frontier(d, np.array([28.0, 2.0])).cell == (28, 40)
+
+
+def test_alc_goes_to_the_frontier_nearest_the_predicted_pvp() -> None:
+    planner = LearnedAlc()
+    for pred, side in (((25, 132), 120), ((25, 28), 40)):
+        d = decision(pred)
+        p = planner.point(d)
+        assert p is not None and np.hypot(*(p - pred)) * 0.1 < 0.5  # the shipped f_ALC finds the disk
+        assert planner.choose(d).cell[1] == side
+
+
+def test_alcon_falls_back_to_on_when_alc_is_outside_the_map() -> None:
+    # A prediction far beyond the map: f_ALC's point lies outside it, so ALCON uses ON alone,
+    # whatever the weight says.
+    on = LearnedOn(tfp=TrainingFreePlanner(similarity=TableSimilarity({})))
+    planner = Alcon(on=on, fusion=FusionConfig(rule="linear"))
+    d = decision((25, 400))
+    planner.reset(d.obs, np.random.default_rng(0))
+    assert planner.w_alc > 0.8  # K = 1 m: the linear rule trusts the prior
+    assert planner.alc.point(d) is None
+    assert planner.choose(d) == snap_to_frontier(d, on.point(d))
+
+
+def test_alcon_with_full_weight_follows_alc() -> None:
+    on = LearnedOn(tfp=TrainingFreePlanner(similarity=TableSimilarity({})))
+    planner = Alcon(on=on, fusion=FusionConfig(rule="linear"))
+    d = decision((25, 28), k_m=0.0)
+    planner.reset(d.obs, np.random.default_rng(0))
+    assert planner.w_alc == 1.0
+    assert planner.choose(d).cell[1] == 40
