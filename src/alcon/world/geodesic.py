@@ -49,7 +49,7 @@ class GridGraph:
         neighbours = padded.ravel()[at[:, None] + steps[None, :]]
         valid = neighbours >= 0
         indptr = np.zeros(n + 1, dtype=np.int32)
-        np.cumsum(valid.sum(axis=1), out=indptr[1:])
+        np.cumsum(np.count_nonzero(valid, axis=1), out=indptr[1:])
         weights = np.broadcast_to(_STEP_CELLS * resolution_m, neighbours.shape)[valid]
         matrix = csr_matrix((weights, neighbours[valid], indptr), shape=(n, n))
         node_of = inner.astype(np.int64)
