@@ -51,17 +51,22 @@ def xy(cell: tuple[int, int]) -> tuple[float, float]:
     return ((cell[1] + 0.5) * 0.1, (cell[0] + 0.5) * 0.1)
 
 
-def decision(cells: np.ndarray, centres: list[tuple[int, int]], k_m: float = 1.0) -> Decision:
+def decision(
+    cells: np.ndarray, centres: list[tuple[int, int]], k_m: float = 1.0, visited: list[tuple[int, int]] = [ROBOT]
+) -> Decision:
     grid = Grid.from_cells(cells)
     prior = Prior(grid, Drift((0.0, 0.0), (0.0, 0.0), 0.0), tuple(xy(c) for c in centres), (k_m,) * len(centres))
     rows, cols = cells.shape
     obs = Observation(grid, (slice(0, rows), slice(0, cols)), ROBOT, xy(ROBOT), 0.0, (), ("mug",), prior, 5,
-                      np.array([ROBOT]))
+                      np.array(visited))
     return Decision(obs)
 
 
-def plan(cells: np.ndarray, centres: list[tuple[int, int]], config: BeliefConfig = BeliefConfig()) -> BeliefPlanner:
-    d = decision(cells, centres)
+def plan(
+    cells: np.ndarray, centres: list[tuple[int, int]], config: BeliefConfig = BeliefConfig(),
+    visited: list[tuple[int, int]] = [ROBOT],
+) -> BeliefPlanner:
+    d = decision(cells, centres, visited=visited)
     planner = BeliefPlanner(NearestFrontier(), config=config)
     planner.reset(d.obs, np.random.default_rng(0))
     planner.last = planner.plan(d)  # type: ignore[attr-defined]
@@ -74,26 +79,34 @@ def test_the_two_frontiers_are_mirror_images() -> None:
 
 
 def test_negative_information_moves_the_subgoal_away_from_a_seen_region() -> None:
-    # The robot once saw the whole area around the west disk (through a window): free, no landmark.
+    # The robot once walked through the whole area around the west disk (a room north of the
+    # corridor, reached some other way): free, no landmark.
     seen = corridor()
     seen[11:41, 0:41] = FREE
+    walk = [(r, c) for r in range(12, 40, 3) for c in range(2, 40, 3)]
     # Without negative information the seen disk is known free (weight 1) and wins over the
     # unknown east disk (weight 0.3) ...
-    assert plan(seen, [WEST_DISK, EAST_DISK], BeliefConfig(seen_discount=0.0)).last.cell[1] == 20
-    # ... with it, having seen the west disk without the target sends the robot east.
-    assert plan(seen, [WEST_DISK, EAST_DISK]).last.cell[1] == 80
+    assert plan(seen, [WEST_DISK, EAST_DISK], BeliefConfig(seen_discount=0.0), walk).last.cell[1] == 20
+    # ... with it, having inspected the west disk without the target sends the robot east ...
+    assert plan(seen, [WEST_DISK, EAST_DISK], visited=walk).last.cell[1] == 80
+    # ... but seeing it only from afar, without going there, proves little.
+    assert plan(seen, [WEST_DISK, EAST_DISK]).last.cell[1] == 20
 
 
 def test_the_monitor_fires_on_a_wrong_prior_and_not_on_a_right_one() -> None:
     # Wrong: the predicted PVP lies in the middle of the observed hall, where the robot has
-    # already looked all around. Right: it lies in the unexplored space east of the hall.
-    assert plan(hall(), [(20, 20)]).prior_failed
-    assert not plan(hall(), [(20, 80)]).prior_failed
+    # already walked and looked all around. Right: it lies in the unexplored space east of it.
+    walk = [(r, c) for r in range(3, 39, 3) for c in range(3, 58, 3)]
+    assert plan(hall(), [(20, 20)], visited=walk).prior_failed
+    assert not plan(hall(), [(20, 80)], visited=walk).prior_failed
+    # Seen only from where the robot stands, 3.3 m away, the hall is not evidence enough.
+    assert not plan(hall(), [(20, 20)]).prior_failed
 
 
 def test_after_a_failed_prior_the_fallback_plans() -> None:
-    planner = plan(hall(), [(20, 20)])
-    d = decision(hall(), [(20, 20)])
+    walk = [(r, c) for r in range(3, 39, 3) for c in range(3, 58, 3)]
+    planner = plan(hall(), [(20, 20)], visited=walk)
+    d = decision(hall(), [(20, 20)], visited=walk)
     assert planner.plan(d) == NearestFrontier().choose(d)
 
 

@@ -6,8 +6,10 @@ A belief over the PVP's true position, in the internal map's frame:
   calls free, or the internal map knows to be free, weigh 1; other unknown cells weigh
   ``unknown_weight``; cells known to be blocked weigh 0;
 * **negative information**: the PVP sees its landmark from within 1.6 m, so a cell whose 1.6 m
-  neighbourhood has been observed without a target-label detection there is unlikely. Its weight
-  is multiplied by ``1 − seen_discount · (observed share of that neighbourhood)``;
+  neighbourhood has been *inspected* without a target-label detection is unlikely. Its weight is
+  multiplied by ``1 − seen_discount · (inspected share of that neighbourhood)``. A cell counts as
+  inspected when it is known and the robot has stood within ``inspect_radius_m`` of it: small
+  landmarks are detected only from close by, so space merely seen from afar proves little;
 * **semantic likelihood**: the TFP score map, blurred over 2 m, multiplies the weight by
   ``1 + semantic_gain · score/255``.
 
@@ -26,7 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy import signal
+from scipy import ndimage, signal
 
 from alcon.planning.base import Planner
 from alcon.planning.decision import Decision, Subgoal
@@ -48,7 +50,9 @@ class BeliefConfig:
     viewpoint_radius_m: float = 1.6
     """A PVP sees its landmark from within this distance (the success radius)."""
     seen_discount: float = 0.99
-    """How much a fully observed, landmark-free neighbourhood lowers a cell's weight."""
+    """How much a fully inspected, landmark-free neighbourhood lowers a cell's weight."""
+    inspect_radius_m: float = 2.0
+    """Known cells within this distance of where the robot has stood count as inspected."""
     semantic_gain: float = 2.0
     """Weight multiplier per unit of blurred TFP score."""
     semantic_blur_m: float = 2.0
@@ -121,9 +125,14 @@ class BeliefPlanner(Planner):
         weight = np.where(prior_free | known_free, 1.0, np.where(unknown, c.unknown_weight, 0.0)) * disk
         if self._initial_mass is None:
             self._initial_mass = float(weight.sum())
-        # Negative information: observed share of each cell's viewpoint neighbourhood.
+        # Negative information: inspected share of each cell's viewpoint neighbourhood.
+        stood = np.zeros(cells.shape, dtype=bool)
+        visited = obs.visited_cells - lo
+        visited = visited[((visited >= 0) & (visited < cells.shape)).all(axis=1)]
+        stood[visited[:, 0], visited[:, 1]] = True
+        near = ndimage.distance_transform_edt(~stood) * res <= c.inspect_radius_m if stood.any() else stood
         kernel = _disk(c.viewpoint_radius_m / res)
-        seen_share = signal.fftconvolve((~unknown).astype(float), kernel, mode="same") / kernel.sum()
+        seen_share = signal.fftconvolve((near & ~unknown).astype(float), kernel, mode="same") / kernel.sum()
         weight *= 1.0 - c.seen_discount * np.clip(seen_share, 0.0, 1.0)
         if self.score_fn is not None:
             scores = self._scores_on(decision, lo, hi)
