@@ -10,13 +10,7 @@ import numpy as np
 import pytest
 
 from alcon.cli import main
-from alcon.sim.sensor import FovSensor
 from alcon.world.catalog import open_workspace
-from alcon.world.geodesic import GridGraph
-from alcon.world.grid import FREE
-from alcon.world.loader import load_workspace
-from alcon.world.traversability import main_component, traversable_mask
-from alcon.world.workspace import Workspace
 
 pytestmark = pytest.mark.slow
 
@@ -58,27 +52,6 @@ def read_rows(out: Path) -> list[dict[str, object]]:
         return [dict(r) for r in con.execute("SELECT * FROM episodes ORDER BY episode, planner")]
     finally:
         con.close()
-
-
-def shortest_from_map(ws: Workspace, row: dict[str, object]) -> float | None:
-    """l from the row's start and target and the workspace alone; None when the target is not in it."""
-    tid = int(row["target_id"])  # type: ignore[arg-type]
-    if tid >= len(ws.objects):
-        return None
-    obj = ws.objects[tid]
-    if obj.label != row["target_label"] or obj.center_xy != (row["target_x"], row["target_y"]):
-        return None
-    grid = ws.grid
-    trav = main_component(traversable_mask(grid))
-    cand = np.argwhere(trav)
-    cand = cand[obj.distance_m(grid.cell_to_world(cand)) <= 1.6]
-    box = ws.object_cells(obj)
-    sensor = FovSensor(grid.cells != FREE, grid.resolution_m)
-    seen = sensor.line_of_sight(np.repeat(cand, len(box), axis=0), np.tile(box, (len(cand), 1)))
-    region = cand[seen.reshape(len(cand), len(box)).any(axis=1)]
-    field = GridGraph.build(trav, grid.resolution_m).field(region)
-    start = grid.world_to_cell(np.array([row["start_x"], row["start_y"]], dtype=float))
-    return float(field.distance_m[start[0], start[1]])
 
 
 @pytest.fixture(scope="module")
@@ -188,29 +161,29 @@ def test_benchmark_prints_the_table_and_the_budget(shared_workspaces: Path, tmp_
     assert "budget: 60 decisions or 150.0 m per episode" in printed
 
 
-def test_shortest_is_recomputable_from_the_plain_maps(bench_plain) -> None:
+def test_shortest_is_recomputable_from_the_plain_maps(bench_plain, ell_from_map) -> None:
     code, out, _ = bench_plain
     assert code == 0
     rows = read_rows(out)
     assert len(rows) == 12
     for r in one_per_episode(rows):
-        got = shortest_from_map(open_workspace(str(r["workspace"]), r["furnish_seed"]), r)
+        got = ell_from_map(open_workspace(str(r["workspace"]), r["furnish_seed"]), r)
         assert got == pytest.approx(r["shortest_m"], abs=1e-6)
 
 
-def test_furnished_shortest_is_recomputable_with_the_furnish_seed(bench) -> None:
+def test_furnished_shortest_is_recomputable_with_the_furnish_seed(bench, ell_from_map) -> None:
     """Today's recipe: the furnish seed lives only in summary.json; the map plus that seed give l."""
     _, out, _ = bench
     seed = json.loads((out / "summary.json").read_text())["furnish"]["seed"]
     for r in one_per_episode(read_rows(out)):
-        got = shortest_from_map(open_workspace(str(r["workspace"]), seed), r)
+        got = ell_from_map(open_workspace(str(r["workspace"]), seed), r)
         assert got == pytest.approx(r["shortest_m"], abs=1e-6)
 
 
-def test_furnished_shortest_is_recomputable_from_the_map_alone(bench) -> None:
+def test_furnished_shortest_is_recomputable_from_the_map_alone(bench, ell_from_map) -> None:
     _, out, _ = bench
     for r in one_per_episode(read_rows(out)):
-        got = shortest_from_map(open_workspace(str(r["workspace"]), r["furnish_seed"]), r)
+        got = ell_from_map(open_workspace(str(r["workspace"]), r["furnish_seed"]), r)
         assert got is not None, f"episode {r['episode']}: target {r['target_id']} ({r['target_label']}) is not in the map"
         assert got == pytest.approx(r["shortest_m"], abs=1e-6)
 

@@ -17,12 +17,9 @@ import pytest
 from alcon.eval.runner import RunConfig, episode_spec, run_episode
 from alcon.eval.store import NAMES
 from alcon.sim.episodes import EpisodeConfig
-from alcon.sim.sensor import FovSensor
-from alcon.world.geodesic import GridGraph
 from alcon.world.grid import FREE, OCCUPIED, Grid
 from alcon.world.loader import load_workspace
 from alcon.world.map_io import grid_to_rosmap, write_ros_map
-from alcon.world.traversability import main_component, traversable_mask
 
 SPEC_COLUMNS = (
     "episode", "planner", "workspace", "seed",
@@ -52,24 +49,6 @@ def run_config(tmp_path_factory: pytest.TempPathFactory) -> RunConfig:
     yaml = write_corridor(tmp_path_factory.mktemp("corridor"))
     episode = EpisodeConfig(min_start_distance_m=4.0, max_start_distance_m=6.0, k_min_m=0.5, k_max_m=2.0)
     return RunConfig((str(yaml),), seed=5, episode=episode, furnish_seed=None)
-
-
-def recompute_shortest(row: dict[str, object]) -> float:
-    """l from the row's start and the map alone: true traversable grid, success region, Dijkstra."""
-    ws = load_workspace(str(row["workspace"]))
-    grid = ws.grid
-    obj = ws.objects[int(row["target_id"])]  # type: ignore[arg-type]
-    assert obj.label == row["target_label"] and obj.center_xy == (row["target_x"], row["target_y"])
-    trav = main_component(traversable_mask(grid))
-    cand = np.argwhere(trav)
-    cand = cand[obj.distance_m(grid.cell_to_world(cand)) <= 1.6]
-    box = ws.object_cells(obj)
-    sensor = FovSensor(grid.cells != FREE, grid.resolution_m)
-    seen = sensor.line_of_sight(np.repeat(cand, len(box), axis=0), np.tile(box, (len(cand), 1)))
-    region = cand[seen.reshape(len(cand), len(box)).any(axis=1)]
-    field = GridGraph.build(trav, grid.resolution_m).field(region)
-    start = grid.world_to_cell(np.array([row["start_x"], row["start_y"]], dtype=float))
-    return float(field.distance_m[start[0], start[1]])
 
 
 def test_episode_spec_is_deterministic(run_config: RunConfig) -> None:
@@ -114,12 +93,12 @@ def test_oracle_succeeds_and_the_row_is_consistent(oracle_run, run_config: RunCo
     assert (row["start_x"], row["start_y"]) == spec.start_xy and row["start_yaw"] == spec.start_yaw
 
 
-def test_shortest_is_recomputable_from_the_row_and_the_map(oracle_run) -> None:
+def test_shortest_is_recomputable_from_the_row_and_the_map(oracle_run, ell_from_map) -> None:
     _, row, _ = oracle_run
     start_col = int(row["start_x"] / 0.1)
     assert row["shortest_m"] == pytest.approx((79 - start_col) * 0.1)  # by hand
     assert 4.0 - 1e-9 <= row["shortest_m"] <= 6.0 + 1e-9
-    assert recompute_shortest(row) == pytest.approx(row["shortest_m"], abs=1e-9)
+    assert ell_from_map(load_workspace(str(row["workspace"])), row) == pytest.approx(row["shortest_m"], abs=1e-9)
 
 
 def test_path_is_the_length_of_the_driven_trajectory(oracle_run) -> None:

@@ -10,10 +10,10 @@ from alcon.learning.synthetic import (
     alc_score_map,
     augment,
     default_free_masks,
-    fallback_home,
     make_dataset,
     on_score_map,
 )
+from alcon.world.generator import generate_home
 
 
 def _room(h: int = 150, w: int = 120) -> np.ndarray:
@@ -85,7 +85,7 @@ def test_flips_and_rotations_move_the_target_with_the_map() -> None:
 
 @pytest.mark.parametrize("kind", ["on", "alc"])
 def test_make_dataset_targets_sit_on_the_top_disk(kind: str) -> None:
-    masks = [_room(), _l_shape(), fallback_home(np.random.default_rng(4))]
+    masks = [_room(), _l_shape(), generate_home(4).grid.cells == 0]
     X, y, transforms = make_dataset(masks, 40, kind, np.random.default_rng(5))  # type: ignore[arg-type]
     assert X.shape == (40, 1, 240, 240) and X.dtype == np.float32 and y.shape == (40, 2)
     assert X.min() >= 0.0 and X.max() <= 1.0

@@ -28,7 +28,7 @@ from alcon.world.catalog import open_workspace
 SAMPLE_ATTEMPTS: int = 50
 """Workspace draws per episode before the episode is skipped."""
 
-Trace = Callable[[Simulation, Decision, "Subgoal | None"], None]
+Trace = Callable[[Simulation, Decision, Subgoal | None], None]
 
 
 @dataclass(frozen=True)

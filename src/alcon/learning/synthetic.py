@@ -404,19 +404,13 @@ def default_free_masks(
     ``TRAIN_SEED_BASE + 10_000 * seed + i``, ``i = first .. first + n_procedural - 1`` (disjoint from
     the benchmark's seeds; validation takes other ``i`` than training), then every map
     YAML found under ``shared_dirs`` (recursively) through :func:`alcon.world.loader.load_workspace`.
-    Without the generator (a partial install) simple built-in rectilinear homes stand in.
     """
+    from alcon.world.generator import generate_home
+
     masks: list[NDArray[np.bool_]] = []
-    try:
-        from alcon.world.generator import generate_home
-    except ImportError:
-        generate_home = None
     for i in range(first, first + n_procedural):
-        if generate_home is not None:
-            ws = generate_home(TRAIN_SEED_BASE + 10_000 * seed + i)
-            masks.append(np.asarray(ws.grid.cells) == 0)
-        else:
-            masks.append(fallback_home(np.random.default_rng([seed, i, 0x5EED])))
+        ws = generate_home(TRAIN_SEED_BASE + 10_000 * seed + i)
+        masks.append(np.asarray(ws.grid.cells) == 0)
     if shared_dirs:
         from alcon.world.loader import load_workspace
 
@@ -424,44 +418,3 @@ def default_free_masks(
             for path in sorted(Path(folder).rglob("*.yaml")):
                 masks.append(np.asarray(load_workspace(path).grid.cells) == 0)
     return masks
-
-
-def procedural_source() -> str:
-    """Which procedural homes :func:`default_free_masks` uses: ``"generator"`` or ``"fallback"``."""
-    try:
-        from alcon.world.generator import generate_home  # noqa: F401
-    except ImportError:
-        return "fallback"
-    return "generator"
-
-
-def fallback_home(rng: np.random.Generator, resolution_m: float = 0.1) -> NDArray[np.bool_]:
-    """A simple rectilinear home (8–20 m across, interior walls with 1 m doors, maybe an L shape).
-
-    Only a stand-in for the generator: the regressors care about where free space is, not rooms.
-    """
-    h = int(rng.uniform(8.0, 20.0) / resolution_m)
-    w = int(rng.uniform(8.0, 20.0) / resolution_m)
-    free = np.ones((h, w), bool)
-    door = int(1.0 / resolution_m)
-    for _ in range(int(rng.integers(1, 5))):
-        if rng.uniform() < 0.5:
-            r = int(rng.integers(h // 5, 4 * h // 5))
-            free[r, :] = False
-            for _ in range(2):
-                c = int(rng.integers(1, max(w - door - 1, 2)))
-                free[r, c : c + door] = True
-        else:
-            c = int(rng.integers(w // 5, 4 * w // 5))
-            free[:, c] = False
-            for _ in range(2):
-                r = int(rng.integers(1, max(h - door - 1, 2)))
-                free[r : r + door, c] = True
-    if rng.uniform() < 0.5:  # L shape: cut a corner
-        ch, cw = int(h * rng.uniform(0.3, 0.6)), int(w * rng.uniform(0.3, 0.6))
-        rs = slice(0, ch) if rng.uniform() < 0.5 else slice(h - ch, h)
-        cs = slice(0, cw) if rng.uniform() < 0.5 else slice(w - cw, w)
-        free[rs, cs] = False
-    free[[0, -1], :] = False
-    free[:, [0, -1]] = False
-    return free

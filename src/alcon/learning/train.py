@@ -314,7 +314,7 @@ def _train(config: TrainConfig, torch: Any) -> TrainResult:
 
     actor.eval()
     critic.eval()
-    source = f"procedural homes ({synthetic.procedural_source()}), {config.n_workspaces} train / {config.n_val_workspaces} val"
+    source = f"procedural homes (alcon.world.generator), {config.n_workspaces} train / {config.n_val_workspaces} val"
     if config.shared_dirs:
         source += "; real maps under " + ", ".join(config.shared_dirs)
     result = TrainResult(
