@@ -409,6 +409,16 @@ def _flip_byte(b: bytes) -> bytes:
     return bytes(a)
 
 
+def _zero_sidecar_sha(weights_file: Path) -> None:
+    """Tamper with the sidecar: a checksum no file has."""
+    from alcon.learning.weights import sidecar_path
+
+    side = sidecar_path(weights_file)
+    doc = json.loads(side.read_text())
+    doc["sha256"] = "0" * 64
+    side.write_text(json.dumps(doc))
+
+
 @pytest.mark.parametrize(
     "tamper", [_flip_byte, _truncated, lambda b: b + b"\0", _empty], ids=["flipped-byte", "truncated", "appended", "empty"]
 )
@@ -426,25 +436,19 @@ def test_tampered_weights_file(weights_file: Path, tamper: Any) -> None:
 
 def test_weights_sidecar_says_another_checksum(weights_file: Path) -> None:
     from alcon.errors import AlconError
-    from alcon.learning.weights import load_model, sidecar_path
+    from alcon.learning.weights import load_model
 
-    side = sidecar_path(weights_file)
-    doc = json.loads(side.read_text())
-    doc["sha256"] = "0" * 64
-    side.write_text(json.dumps(doc))
+    _zero_sidecar_sha(weights_file)
     with pytest.raises(AlconError, match="checksum mismatch"):
         load_model(weights_file)
 
 
 def test_sidecar_edited_after_a_load_is_rechecked(weights_file: Path) -> None:
     from alcon.errors import AlconError
-    from alcon.learning.weights import load_model, sidecar_path
+    from alcon.learning.weights import load_model
 
     load_model(weights_file)
-    side = sidecar_path(weights_file)
-    doc = json.loads(side.read_text())
-    doc["sha256"] = "0" * 64
-    side.write_text(json.dumps(doc))
+    _zero_sidecar_sha(weights_file)
     with pytest.raises(AlconError, match="checksum mismatch"):
         load_model(weights_file)
 

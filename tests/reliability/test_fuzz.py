@@ -52,6 +52,20 @@ KNOWN_CRASHES: dict[str, tuple[type[BaseException], str]] = {
 }
 
 
+def _attempt(call: Any, target: str | None) -> tuple[bool, Any]:
+    """Run ``call``: ``(True, result)``, or ``(False, None)`` for an allowed refusal (a one-line
+    AlconError) or a counted hit of a known crash. Any other exception propagates: a crash."""
+    try:
+        return True, call()
+    except AlconError as err:
+        assert str(err) and "\n" not in str(err), f"refusal must be one line: {str(err)!r}"
+    except Exception as err:
+        if target is None or _known(err) is None:
+            raise
+        KNOWN[target] += 1
+    return False, None
+
+
 def _known(err: BaseException) -> str | None:
     for key, (kind, text) in KNOWN_CRASHES.items():
         if isinstance(err, kind) and text in str(err):
@@ -128,17 +142,9 @@ def _read(yaml_text: str | bytes, files: dict[str, bytes], target: str | None = 
         path.write_bytes(yaml_text.encode("utf-8", "surrogatepass") if isinstance(yaml_text, str) else yaml_text)
         for name, payload in files.items():
             (folder / name).write_bytes(payload)
-        try:
-            m = read_ros_map(path)
-        except AlconError as err:
-            assert str(err) and "\n" not in str(err), f"refusal must be one line: {str(err)!r}"
-            return
-        except Exception as err:
-            if target is None or _known(err) is None:
-                raise
-            KNOWN[target] += 1
-            return
-        _check_rosmap(m)
+        ok, m = _attempt(lambda: read_ros_map(path), target)
+        if ok:
+            _check_rosmap(m)
 
 
 @st.composite
@@ -321,15 +327,8 @@ def _load_semantics_text(text: str | bytes, target: str | None = None) -> None:
         (folder / "w.rooms.png").write_bytes(_room_png())
         path = folder / "w.semantics.json"
         path.write_bytes(text.encode("utf-8", "surrogatepass") if isinstance(text, str) else text)
-        try:
-            sem = load_semantics(path, SEM_FRAME, map_name="w.yaml")
-        except AlconError as err:
-            assert str(err) and "\n" not in str(err), f"refusal must be one line: {str(err)!r}"
-            return
-        except Exception as err:
-            if target is None or _known(err) is None:
-                raise
-            KNOWN[target] += 1
+        ok, sem = _attempt(lambda: load_semantics(path, SEM_FRAME, map_name="w.yaml"), target)
+        if not ok:
             return
         assert isinstance(sem, Semantics)
         assert [r.id for r in sem.rooms] == list(range(1, len(sem.rooms) + 1))
