@@ -68,7 +68,7 @@ def main() -> None:
             Detection("chair", (float(xy[0]) - 4, float(xy[1]) + 1), (0.5, 0.5), "object", 1, 0))
     rows, cols = grid.shape
     obs = Observation(grid, (slice(0, rows), slice(0, cols)), robot, (float(xy[0]), float(xy[1])), 0.0, dets,
-                      ("toilet",), prior, 10, np.array([robot]))
+                      ("toilet",), prior, 10, np.array([robot]), np.full(grid.shape, np.inf))
     import torch
 
     torch.set_num_threads(1)

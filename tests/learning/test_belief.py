@@ -1,11 +1,9 @@
 """``alcon+`` (SPEC §12): negative information, the prior-consistency monitor, multi-PVP success.
 
-The map (41 x 101 cells, row 0 = min y) is a known corridor, rows 1..9 x cols 20..80, walled at
-rows 0 and 10 and open (unknown) at both ends, so it has a west frontier (col 20) and an east
-frontier (col 80), each 3 m of straight corridor from the robot at (5, 50). Two candidate PVP disks
-of K = 1 m lie north of the corridor's two ends, at (15, 20) and (15, 80): each is 1 m from its own
-frontier's subgoal and 6 m from the other one, beyond the 3.2 m a view reaches, so the two
-frontiers are mirror images.
+Maps are 41 x 101 cells (row 0 = min y, 0.1 m cells). The *hall* is known and walled, rows 1..39
+x cols 1..99, with a 3 x 3 table at each end, (19..21, 14..16) and (19..21, 84..86): the only
+things within 1.6 m of the two candidate PVPs (20, 18) and (20, 82) that could be a landmark.
+The robot stands at (20, 47), 2.9 m from the west PVP and 3.5 m from the east one.
 """
 
 from __future__ import annotations
@@ -25,25 +23,18 @@ from alcon.sim.simulation import Simulation
 from alcon.world.grid import FREE, OCCUPIED, UNKNOWN, Grid
 from alcon.world.workspace import Workspace, WorldObject
 
-ROBOT = (5, 50)
-WEST_DISK, EAST_DISK = (15, 20), (15, 80)
+ROBOT = (20, 47)
+WEST_PVP, EAST_PVP = (20, 18), (20, 82)
 
 
-def corridor() -> np.ndarray:
-    cells = np.full((41, 101), UNKNOWN, dtype=np.uint8)
-    cells[0, 19:82] = OCCUPIED
-    cells[10, 19:82] = OCCUPIED
-    cells[1:10, 20:81] = FREE
-    return cells
-
-
-def hall() -> np.ndarray:
-    """A known walled hall, rows 1..39 x cols 1..59, open to unknown space east of col 59."""
-    cells = np.full((41, 101), UNKNOWN, dtype=np.uint8)
-    cells[0, :60] = OCCUPIED
-    cells[40, :60] = OCCUPIED
-    cells[:, 0] = OCCUPIED
-    cells[1:40, 1:60] = FREE
+def hall(east_open: bool = False) -> np.ndarray:
+    """The hall; with ``east_open`` everything east of col 59 is unknown (a frontier at col 59)."""
+    cells = np.full((41, 101), OCCUPIED, dtype=np.uint8)
+    cells[1:40, 1:100] = FREE
+    cells[19:22, 14:17] = OCCUPIED
+    cells[19:22, 84:87] = OCCUPIED
+    if east_open:
+        cells[:, 60:] = UNKNOWN
     return cells
 
 
@@ -51,62 +42,73 @@ def xy(cell: tuple[int, int]) -> tuple[float, float]:
     return ((cell[1] + 0.5) * 0.1, (cell[0] + 0.5) * 0.1)
 
 
-def decision(
-    cells: np.ndarray, centres: list[tuple[int, int]], k_m: float = 1.0, visited: list[tuple[int, int]] = [ROBOT]
-) -> Decision:
+def seen_west_of(col: int, from_m: float = 1.0) -> np.ndarray:
+    """View distances: everything west of ``col`` seen from ``from_m``, the rest from the sensor's
+    3.2 m range (a table there may have gone unnoticed with probability 0.65)."""
+    view_m = np.full((41, 101), 3.2)
+    view_m[:, :col] = from_m
+    return view_m
+
+
+def decision(cells: np.ndarray, centres: list[tuple[int, int]], view_m: np.ndarray | None = None) -> Decision:
     grid = Grid.from_cells(cells)
-    prior = Prior(grid, Drift((0.0, 0.0), (0.0, 0.0), 0.0), tuple(xy(c) for c in centres), (k_m,) * len(centres))
+    prior = Prior(grid, Drift((0.0, 0.0), (0.0, 0.0), 0.0), tuple(xy(c) for c in centres), (1.0,) * len(centres))
     rows, cols = cells.shape
-    obs = Observation(grid, (slice(0, rows), slice(0, cols)), ROBOT, xy(ROBOT), 0.0, (), ("mug",), prior, 5,
-                      np.array(visited))
+    seen = seen_west_of(0) if view_m is None else view_m
+    obs = Observation(grid, (slice(0, rows), slice(0, cols)), ROBOT, xy(ROBOT), 0.0, (), ("table",), prior, 5,
+                      np.array([ROBOT]), seen)
     return Decision(obs)
 
 
 def plan(
-    cells: np.ndarray, centres: list[tuple[int, int]], config: BeliefConfig = BeliefConfig(),
-    visited: list[tuple[int, int]] = [ROBOT],
+    cells: np.ndarray, centres: list[tuple[int, int]], view_m: np.ndarray | None = None,
+    config: BeliefConfig = BeliefConfig(),
 ) -> BeliefPlanner:
-    d = decision(cells, centres, visited=visited)
+    d = decision(cells, centres, view_m)
     planner = BeliefPlanner(NearestFrontier(), config=config)
     planner.reset(d.obs, np.random.default_rng(0))
     planner.last = planner.plan(d)  # type: ignore[attr-defined]
     return planner
 
 
-def test_the_two_frontiers_are_mirror_images() -> None:
-    d = decision(corridor(), [WEST_DISK, EAST_DISK])
-    assert sorted((tuple(f.goal), round(f.distance_m, 9)) for f in d.frontiers) == [((5, 20), 3.0), ((5, 80), 3.0)]
+def test_an_unexplored_hall_sends_the_robot_to_the_nearer_pvp_facing_its_table() -> None:
+    p = plan(hall(), [WEST_PVP, EAST_PVP])
+    goal = p.last.cell
+    # Within 1.6 m of the west table, looking at it.
+    assert math.hypot(goal[0] - 20, goal[1] - 15) <= 16 and goal[1] < 47
+    look = p.last.look_at_xy
+    assert look is not None and abs(look[0] - 1.55) <= 0.2 and abs(look[1] - 2.05) <= 0.2
+
+
+def test_unnoticed_chance_falls_with_the_view_distance() -> None:
+    planner = BeliefPlanner(NearestFrontier())
+    miss = planner.miss_probability(np.array([0.5, 1.6, 1.7, 2.4, 3.2, np.inf]))
+    # 0 within recognition; 1 - (0.95 + (0.35 - 0.95) t) with t = (r - 1.6) / 1.6; 1 if never seen.
+    assert np.allclose(miss, [0.0, 0.0, 0.0875, 0.35, 0.65, 1.0])
 
 
 def test_negative_information_moves_the_subgoal_away_from_a_seen_region() -> None:
-    # The robot once walked through the whole area around the west disk (a room north of the
-    # corridor, reached some other way): free, no landmark.
-    seen = corridor()
-    seen[11:41, 0:41] = FREE
-    walk = [(r, c) for r in range(12, 40, 3) for c in range(2, 40, 3)]
-    # Without negative information the seen disk is known free (weight 1) and wins over the
-    # unknown east disk (weight 0.3) ...
-    assert plan(seen, [WEST_DISK, EAST_DISK], BeliefConfig(seen_discount=0.0), walk).last.cell[1] == 20
-    # ... with it, having inspected the west disk without the target sends the robot east ...
-    assert plan(seen, [WEST_DISK, EAST_DISK], visited=walk).last.cell[1] == 80
-    # ... but seeing it only from afar, without going there, proves little.
-    assert plan(seen, [WEST_DISK, EAST_DISK]).last.cell[1] == 20
+    # Having looked at the whole west half from close by without recognising the target sends
+    # the robot east, although the west PVP is nearer ...
+    assert plan(hall(), [WEST_PVP, EAST_PVP], seen_west_of(50)).last.cell[1] > 60
+    # ... and without the negative information (seen_discount 0) it would still go west.
+    no_info = BeliefConfig(seen_discount=0.0)
+    assert plan(hall(), [WEST_PVP, EAST_PVP], seen_west_of(50), no_info).last.cell[1] < 47
 
 
 def test_the_monitor_fires_on_a_wrong_prior_and_not_on_a_right_one() -> None:
-    # Wrong: the predicted PVP lies in the middle of the observed hall, where the robot has
-    # already walked and looked all around. Right: it lies in the unexplored space east of it.
-    walk = [(r, c) for r in range(3, 39, 3) for c in range(3, 58, 3)]
-    assert plan(hall(), [(20, 20)], visited=walk).prior_failed
-    assert not plan(hall(), [(20, 80)], visited=walk).prior_failed
-    # Seen only from where the robot stands, 3.3 m away, the hall is not evidence enough.
-    assert not plan(hall(), [(20, 20)]).prior_failed
+    # Wrong: the predicted PVP is next to the west table, which the robot has looked at from
+    # close by. Right: it lies in the unexplored space east of the frontier.
+    assert plan(hall(east_open=True), [WEST_PVP], seen_west_of(60)).prior_failed
+    assert not plan(hall(east_open=True), [(20, 80)], seen_west_of(60)).prior_failed
+    # Mapped but only seen from afar, the table is not evidence enough.
+    assert not plan(hall(east_open=True), [WEST_PVP]).prior_failed
+    assert not plan(hall(east_open=True), [WEST_PVP], seen_west_of(60, from_m=2.4)).prior_failed
 
 
 def test_after_a_failed_prior_the_fallback_plans() -> None:
-    walk = [(r, c) for r in range(3, 39, 3) for c in range(3, 58, 3)]
-    planner = plan(hall(), [(20, 20)], visited=walk)
-    d = decision(hall(), [(20, 20)], visited=walk)
+    planner = plan(hall(east_open=True), [WEST_PVP], seen_west_of(60))
+    d = decision(hall(east_open=True), [WEST_PVP], seen_west_of(60))
     assert planner.plan(d) == NearestFrontier().choose(d)
 
 

@@ -36,7 +36,7 @@ def decision(pred_cell: tuple[float, float], k_m: float = 1.0) -> Decision:
     grid = Grid.from_cells(cells)
     prior = Prior(grid, Drift((0.0, 0.0), (0.0, 0.0), 0.0), (xy(pred_cell),), (k_m,))
     obs = Observation(grid, (slice(0, 51), slice(0, 161)), ROBOT, xy(ROBOT), 0.0, (), ("toilet",), prior, 5,
-                      np.array([ROBOT]))
+                      np.array([ROBOT]), np.full(grid.shape, np.inf))
     return Decision(obs)
 
 

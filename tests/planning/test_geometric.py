@@ -61,6 +61,7 @@ def observation(
         prior=prior,
         decision=7,
         visited_cells=np.array([robot]),
+        view_distance_m=np.full(grid.shape, np.inf),
     )
 
 

@@ -462,6 +462,7 @@ def _observation(case: dict[str, Any]) -> Any:
         prior=prior,
         decision=0,
         visited_cells=np.asarray([case["robot"]], np.int64),
+        view_distance_m=np.full(internal.shape, np.inf),
     ), frame, pvp_xy, pred
 
 

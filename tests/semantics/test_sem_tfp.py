@@ -46,6 +46,7 @@ def _obs(detections=(), targets=("toilet",), robot=(30, 100)) -> Observation:
         prior=prior,
         decision=6,
         visited_cells=np.array([robot]),
+        view_distance_m=np.full(grid.shape, np.inf),
     )
 
 

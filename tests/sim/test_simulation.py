@@ -81,6 +81,27 @@ def test_a_single_view_is_not_a_scan() -> None:
     assert sim.internal.known.sum() == len(scene.sensor.visible_cells((40, 40), 0.0))
 
 
+def test_view_distances_record_how_close_each_cell_was_seen() -> None:
+    # A scan in open space sees the disk of radius 32 cells, each cell from its own distance.
+    scene = open_room(81)
+    sim = sim_at(scene, (40, 40))
+    sim.scan()
+    rr, cc = np.mgrid[0:81, 0:93]
+    dist_m = np.hypot(rr - 40, cc - 40) * 0.1
+    disk = dist_m <= 3.2 + 1e-9
+    assert np.allclose(sim.view_distance_m[disk], dist_m[disk]) and np.isinf(sim.view_distance_m[~disk]).all()
+    # One view facing east (+x, +col), then a step 1 m east: a cell 2 m ahead of the start was
+    # seen from 2 m, then from 1 m; the cell 1 m behind the start was never seen.
+    view = sim_at(scene, (40, 40), scan_views=1)
+    view.observe()
+    assert view.view_distance_m[40, 60] == pytest.approx(2.0)
+    view.cell = (40, 50)
+    view.observe()
+    assert view.view_distance_m[40, 60] == pytest.approx(1.0)
+    assert np.isinf(view.view_distance_m[40, 30])
+    assert view.observation().view_distance_m is view.view_distance_m
+
+
 def test_follow_accumulates_straight_and_diagonal_steps() -> None:
     scene = open_room(81)
     sim = sim_at(scene, (40, 40))

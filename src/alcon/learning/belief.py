@@ -3,21 +3,24 @@
 A belief over the PVP's true position, in the internal map's frame:
 
 * **prior**: for each candidate, a disk of radius K around its predicted PVP. Cells the prior map
-  calls free, or the internal map knows to be free, weigh 1; other unknown cells weigh
-  ``unknown_weight``; cells known to be blocked weigh 0;
-* **negative information**: the PVP sees its landmark from within 1.6 m, so a cell whose 1.6 m
-  neighbourhood has been *inspected* without a target-label detection is unlikely. Its weight is
-  multiplied by ``1 − seen_discount · (inspected share of that neighbourhood)``. A cell counts as
-  inspected when it is known and the robot has stood within ``inspect_radius_m`` of it: small
-  landmarks are detected only from close by, so space merely seen from afar proves little;
+  or the internal map calls free weigh 1, unseen cells the prior calls blocked
+  ``unknown_weight`` (the prior is drifted), cells neither map has seen ``outside_weight``, cells
+  known to be blocked 0;
+* **negative information**: the PVP sees its landmark within 1.6 m, and a landmark seen from r
+  metres is detected (and approached) with a probability that falls with r, or recognised outright
+  within 1.6 m (SPEC §3). So a mapped PVP cell keeps only the share of the possible landmark
+  cells around it (obstacles, and unknown cells at the mapped area's edge) that could still have
+  gone unnoticed, from the closest distance each was seen (``Observation.view_distance_m``);
 * **semantic likelihood**: the TFP score map, blurred over 2 m, multiplies the weight by
   ``1 + semantic_gain · score/255``.
 
-The subgoal is the frontier with the most belief mass within sensor range, per metre of
-geodesic cost, plus a small pull toward the belief's mean so that distant disks still attract.
-Hysteresis keeps the current goal unless another is better by more than 10%. A
-prior-consistency monitor declares the prior failed when the disk keeps less than 5% of its
-initial mass while no target is seen, and hands over to the ON planner (recovery, SPEC §4.7).
+The subgoal is the candidate with the most belief mass per metre of cost, where a PVP hypothesis
+is reached through a subgoal at the geodesic cost to it plus the straight line on. Candidates
+are the frontiers and, [ours], mapped cells next to PVP hypotheses whose landmark cells could still
+be unnoticed (the 40° view misses much of what the robot passes). Hysteresis keeps the current
+goal unless another is better by more than 10%. A prior-consistency monitor declares the prior
+failed when the disk keeps less than 5% of its initial mass (before the semantic factor) while no
+target is seen, and hands over to the ON planner (recovery, SPEC §4.7).
 """
 
 from __future__ import annotations
@@ -45,32 +48,51 @@ ScoreFn = Callable[[Decision], NDArray[np.uint8]]
 class BeliefConfig:
     """Parameters of ``alcon+`` [beyond]."""
 
-    unknown_weight: float = 0.3
-    """Prior weight of a disk cell that neither map calls free."""
+    unknown_weight: float = 0.6
+    """Prior weight of a disk cell the internal map has not seen and the prior calls blocked."""
+    outside_weight: float = 0.05
+    """Prior weight of a disk cell neither map has seen: the prior's unknown is outside the building."""
     viewpoint_radius_m: float = 1.6
-    """A PVP sees its landmark from within this distance (the success radius)."""
+    """A PVP sees its landmark from within this distance (the recognition range, SPEC §3)."""
+    p_detect_near: float = 0.95
+    """Detection probability of a landmark seen from just beyond 1.6 m."""
+    p_detect_far: float = 0.35
+    """... and from the 3.2 m sensor range. [ours] From the detection model (range 3 x the box
+    diagonal, p_max 0.95) and the diagonals of the benchmark's targets (median 0.86 m: 79%
+    detectable at 2 m, 54% at 2.4 m, 36% at 3.2 m)."""
     seen_discount: float = 0.99
-    """How much a fully inspected, landmark-free neighbourhood lowers a cell's weight."""
-    inspect_radius_m: float = 2.0
-    """Known cells within this distance of where the robot has stood count as inspected."""
+    """How much a fully inspected, landmark-free neighbourhood lowers a PVP cell's weight."""
     semantic_gain: float = 2.0
     """Weight multiplier per unit of blurred TFP score."""
     semantic_blur_m: float = 2.0
     """Radius over which a semantic score supports nearby cells."""
     sensor_range_m: float = 3.2
-    """A frontier's view reaches this far."""
-    pull: float = 0.2
-    """Weight of the pull toward the belief mean, relative to the mass seen."""
+    """The sensor range: nothing is detected from farther."""
     hysteresis: float = 0.1
     """Keep the current goal unless its value falls more than this fraction below the best."""
     failure_mass: float = 0.05
     """The prior fails when its mass falls below this share of the initial mass."""
+    min_move_m: float = 1.0
+    """A visit goal must be at least this far away: one view where the robot stands adds little."""
+    cost_offset_m: float = 1.0
+    """Added to every cost, so that goals next to the robot are not valued without bound."""
+    block_m: float = 0.3
+    """PVP hypotheses are summed into blocks, and visit goals spaced, this far apart."""
+    visit_reach_m: float = 1.6
+    """A visit goal is valued by the hypotheses within this distance of it (those it resolves)."""
+    tried_radius_cells: float = 5.0
+    """Visit goals are not set again within this many cells of one already reached."""
 
 
 def _disk(radius_cells: float) -> NDArray[np.float64]:
     r = int(math.ceil(radius_cells))
     dr, dc = np.mgrid[-r : r + 1, -r : r + 1]
     return (np.hypot(dr, dc) <= radius_cells).astype(float)
+
+
+def _conv(a: NDArray[np.float64], kernel: NDArray[np.float64]) -> NDArray[np.float64]:
+    # FFT round-off leaves tiny negatives where the input is 0.
+    return np.maximum(signal.fftconvolve(a, kernel, mode="same"), 0.0)
 
 
 class BeliefPlanner(Planner):
@@ -89,7 +111,10 @@ class BeliefPlanner(Planner):
         self.prior_failed = False
         self._initial_mass: float | None = None
         self._goal: tuple[int, int] | None = None
+        self._inspecting = False
+        self._tried = np.zeros((0, 2), dtype=np.int64)
         self.belief: NDArray[np.float64] | None = None
+        self.target_belief: NDArray[np.float64] | None = None
         self.belief_offset = np.zeros(2, dtype=np.int64)
 
     # The belief lives on a window covering the known area and every prior disk.
@@ -107,35 +132,61 @@ class BeliefPlanner(Planner):
         hi = np.minimum(hi, obs.internal.shape)
         return lo, hi
 
+    def miss_probability(self, view_distance_m: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Chance that a landmark on a cell seen from this distance went unnoticed.
+
+        0 within the recognition range; beyond it, 1 minus the detection probability, which
+        falls linearly from ``p_detect_near`` at 1.6 m to ``p_detect_far`` at the sensor range.
+        """
+        c = self.config
+        t = np.clip((view_distance_m - c.viewpoint_radius_m) / (c.sensor_range_m - c.viewpoint_radius_m), 0.0, 1.0)
+        p_detect = c.p_detect_near + (c.p_detect_far - c.p_detect_near) * t
+        return np.where(view_distance_m <= c.viewpoint_radius_m, 0.0,
+                        np.where(np.isfinite(view_distance_m), 1.0 - p_detect, 1.0))
+
     def update_belief(self, decision: Decision) -> NDArray[np.float64]:
-        """Recompute the belief over its window; returns it (also kept as ``self.belief``)."""
+        """Recompute the PVP belief over its window; returns it (also kept as ``self.belief``).
+
+        Also keeps ``self.target_belief``: each PVP cell's mass spread over the cells within
+        1.6 m of it that could hold its landmark unnoticed, in proportion to that chance.
+        """
         c = self.config
         obs = decision.obs
         res = decision.resolution_m
         lo, hi = self._window(decision)
-        cells = obs.internal.cells[lo[0] : hi[0], lo[1] : hi[1]]
-        prior_free = obs.prior.grid.cells[lo[0] : hi[0], lo[1] : hi[1]] == FREE
-        rr, cc = np.mgrid[lo[0] : hi[0], lo[1] : hi[1]]
+        window = (slice(lo[0], hi[0]), slice(lo[1], hi[1]))
+        cells = obs.internal.cells[window]
+        prior_free = obs.prior.grid.cells[window] == FREE
+        rr, cc = np.mgrid[window]
         xy = obs.internal.cell_to_world(np.stack([rr, cc], axis=-1))
         disk = np.zeros(cells.shape, dtype=bool)
         for (px, py), k in zip(obs.prior.predictions_xy, obs.prior.k_m):
             disk |= np.hypot(xy[..., 0] - px, xy[..., 1] - py) <= max(k, res)
         known_free = cells == FREE
         unknown = cells == UNKNOWN
-        weight = np.where(prior_free | known_free, 1.0, np.where(unknown, c.unknown_weight, 0.0)) * disk
+        prior_unknown = obs.prior.grid.cells[window] == UNKNOWN
+        weight = np.select(
+            [prior_free | known_free, unknown & prior_unknown, unknown], [1.0, c.outside_weight, c.unknown_weight], 0.0
+        ) * disk
         if self._initial_mass is None:
             self._initial_mass = float(weight.sum())
-        # Negative information: inspected share of each cell's viewpoint neighbourhood.
-        stood = np.zeros(cells.shape, dtype=bool)
-        visited = obs.visited_cells - lo
-        visited = visited[((visited >= 0) & (visited < cells.shape)).all(axis=1)]
-        stood[visited[:, 0], visited[:, 1]] = True
-        near = ndimage.distance_transform_edt(~stood) * res <= c.inspect_radius_m if stood.any() else stood
+        # Negative information: a landmark seen from r metres without being detected or
+        # recognised is unlikely, the more so the closer r (SPEC §3). A PVP cell keeps the
+        # share of the landmark's possible cells around it that could still hide it unnoticed.
+        # Only a PVP cell the robot has mapped is judged: its landmark must be one of the
+        # obstacles around it, or lie in unknown space right at the mapped area's edge (deeper
+        # unknown cells are inside walls, or beyond them).
         kernel = _disk(c.viewpoint_radius_m / res)
-        seen_share = signal.fftconvolve((near & ~unknown).astype(float), kernel, mode="same") / kernel.sum()
-        weight *= 1.0 - c.seen_discount * np.clip(seen_share, 0.0, 1.0)
+        edge = unknown & ndimage.binary_dilation(known_free, np.ones((3, 3), dtype=bool))
+        holder = (~known_free & ~unknown) | edge
+        unnoticed = holder * self.miss_probability(obs.view_distance_m[window])
+        n_holder = _conv(holder.astype(float), kernel)
+        n_unnoticed = _conv(unnoticed, kernel)
+        share = np.divide(n_unnoticed, n_holder, out=np.zeros_like(n_unnoticed), where=n_holder > 0.5)
+        weight *= np.where(known_free, 1.0 - c.seen_discount * (1.0 - np.clip(share, 0.0, 1.0)), 1.0)
+        self.evidence_mass = float(weight.sum())
         if self.score_fn is not None:
-            scores = self._scores_on(decision, lo, hi)
+            scores = self.score_fn(decision)[window]
             if scores.any():
                 # Scores are a few points: max-composite one disk per point instead of a
                 # full-window maximum filter.
@@ -143,46 +194,108 @@ class BeliefPlanner(Planner):
                 for rc in np.argwhere(scores > 0):
                     draw_disk(blurred, rc, c.semantic_blur_m / res, int(scores[rc[0], rc[1]]))
                 weight *= 1.0 + c.semantic_gain * blurred / 255.0
+        spread = np.divide(weight, n_unnoticed, out=np.zeros_like(weight), where=n_unnoticed > 0.5)
+        self.target_belief = unnoticed * _conv(spread, kernel)
         self.belief, self.belief_offset = weight, lo
         return weight
-
-    def _scores_on(self, decision: Decision, lo: NDArray[np.int64], hi: NDArray[np.int64]) -> NDArray[np.float64]:
-        assert self.score_fn is not None
-        return self.score_fn(decision)[lo[0] : hi[0], lo[1] : hi[1]].astype(float)
 
     def choose(self, decision: Decision) -> Subgoal | None:
         if self.prior_failed:
             return self.fallback.choose(decision)
         c = self.config
-        belief = self.update_belief(decision)
-        mass = float(belief.sum())
-        if self._initial_mass and mass < c.failure_mass * self._initial_mass:
+        self.update_belief(decision)
+        if self._initial_mass and self.evidence_mass < c.failure_mass * self._initial_mass:
             self.prior_failed = True
             return self.fallback.choose(decision)
-        frontiers = decision.frontiers
-        if not frontiers:
+        if self._inspecting and self._goal is not None and np.abs(np.subtract(decision.obs.cell, self._goal)).max() <= 2:
+            self._tried = np.vstack([self._tried, self._goal])
+        frontier_cells = np.array([f.goal for f in decision.frontiers], dtype=np.int64).reshape(-1, 2)
+        frontier_m = np.array([f.distance_m for f in decision.frontiers], dtype=float)
+        visit_cells, visit_m = self._visit_candidates(decision)
+        goals = np.concatenate([frontier_cells, visit_cells])
+        if not len(goals):
             return None
-        res = decision.resolution_m
-        seen = signal.fftconvolve(belief, _disk(c.sensor_range_m / res), mode="same")
-        goals = np.array([f.goal for f in frontiers]) - self.belief_offset
-        inside = (goals >= 0).all(axis=1) & (goals < belief.shape).all(axis=1)
-        mass_seen = np.zeros(len(frontiers))
-        mass_seen[inside] = seen[goals[inside, 0], goals[inside, 1]]
-        rows, cols = np.nonzero(belief)
-        if len(rows):
-            w = belief[rows, cols]
-            mean = np.array([np.average(rows, weights=w), np.average(cols, weights=w)])
-            straight_m = np.hypot(*(goals - mean).T) * res
-            pull = c.pull * mass / (1.0 + straight_m)
-        else:
-            pull = np.zeros(len(frontiers))
-        cost_m = np.array([f.distance_m for f in frontiers]) + 1.0
-        value = (mass_seen + pull) / cost_m
+        reach_m = np.concatenate([np.full(len(frontier_cells), np.inf), np.full(len(visit_cells), c.visit_reach_m)])
+        value = self._value(decision, goals, np.concatenate([frontier_m, visit_m]), reach_m)
         best = int(np.argmax(value))
         if self._goal is not None:
-            keep = [i for i, f in enumerate(frontiers) if tuple(f.goal) == self._goal]
-            if keep and value[keep[0]] >= (1.0 - c.hysteresis) * value[best]:
-                best = keep[0]
-        goal = frontiers[best].goal
-        self._goal = (int(goal[0]), int(goal[1]))
-        return Subgoal(self._goal)
+            keep = np.flatnonzero((goals == self._goal).all(axis=1))
+            if len(keep) and value[keep[0]] >= (1.0 - c.hysteresis) * value[best]:
+                best = int(keep[0])
+        self._goal = (int(goals[best, 0]), int(goals[best, 1]))
+        self._inspecting = best >= len(frontier_cells)
+        return Subgoal(self._goal, self._look_xy(decision, goals[best]) if self._inspecting else None)
+
+    def _hypotheses(self, res: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """The belief summed into blocks of ``block_m``: block centres (full-grid cells) and masses."""
+        assert self.belief is not None
+        b = max(1, int(round(self.config.block_m / res)))
+        h, w = self.belief.shape
+        padded = np.zeros((-(-h // b) * b, -(-w // b) * b))
+        padded[:h, :w] = self.belief
+        blocks = padded.reshape(padded.shape[0] // b, b, padded.shape[1] // b, b).sum(axis=(1, 3))
+        rows, cols = np.nonzero(blocks)
+        centres = np.stack([rows, cols], axis=-1) * b + (b - 1) / 2.0 + self.belief_offset
+        return centres, blocks[rows, cols]
+
+    def _value(
+        self, decision: Decision, goals: NDArray[np.int64], dist_m: NDArray[np.float64], reach_m: NDArray[np.float64]
+    ) -> NDArray[np.float64]:
+        """Belief mass per metre of cost: ``sum_p b(p) / (d(g) + |g - p| + 1 m)`` over the
+        hypotheses ``p`` within ``reach_m`` of each goal ``g``.
+
+        A hypothesis is reached through ``g`` at the geodesic cost to ``g`` plus the straight
+        line on (the oracle's rule), so a concentrated belief makes this the oracle's choice
+        and a broad one favours cheap goals next to much mass.
+        """
+        res = decision.resolution_m
+        centres, mass = self._hypotheses(res)
+        if not len(mass):
+            return 1.0 / (dist_m + self.config.cost_offset_m)
+        straight_m = np.hypot(goals[:, None, 0] - centres[None, :, 0], goals[:, None, 1] - centres[None, :, 1]) * res
+        share = np.where(straight_m <= reach_m[:, None], mass[None, :], 0.0)
+        return (share / (dist_m[:, None] + straight_m + self.config.cost_offset_m)).sum(axis=1)
+
+    def _visit_candidates(self, decision: Decision) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
+        """Reachable known-free cells, on a ``block_m`` lattice, that may be the PVP and have
+        possibly unnoticed landmark cells within 1.6 m: going there and looking at them is a
+        goal of its own [ours] (the oracle, too, goes to a reachable PVP directly)."""
+        assert self.belief is not None
+        c = self.config
+        step = max(1, int(round(c.block_m / decision.resolution_m)))
+        dist = decision.field.distance_m
+        ok = (decision.cells == FREE) & np.isfinite(dist) & (dist >= c.min_move_m)
+        lattice = np.zeros_like(ok)
+        lattice[(np.arange(ok.shape[0]) + decision.offset[0]) % step == 0] = True
+        lattice[:, (np.arange(ok.shape[1]) + decision.offset[1]) % step != 0] = False
+        local = np.argwhere(ok & lattice)
+        cells = decision.to_global(local)
+        keep = self._at(self.belief, cells) > 0
+        keep &= self._at(_conv(self.target_belief, _disk(c.viewpoint_radius_m / decision.resolution_m)), cells) > 0
+        if len(self._tried):
+            d2 = ((cells[:, None, :] - self._tried[None, :, :]) ** 2).sum(-1).min(axis=1)
+            keep &= d2 > c.tried_radius_cells**2
+        return cells[keep], dist[local[keep, 0], local[keep, 1]]
+
+    def _at(self, field: NDArray[np.float64], cells: NDArray[np.int64]) -> NDArray[np.float64]:
+        """``field`` (belief window) at full-grid ``cells``; 0 outside the window."""
+        local = cells - self.belief_offset
+        inside = (local >= 0).all(axis=1) & (local < field.shape).all(axis=1)
+        out = np.zeros(len(cells))
+        out[inside] = field[local[inside, 0], local[inside, 1]]
+        return out
+
+    def _look_xy(self, decision: Decision, cell: NDArray[np.int64]) -> tuple[float, float] | None:
+        """The target belief's centre of mass within 1.6 m of ``cell``."""
+        assert self.target_belief is not None
+        r = int(math.ceil(self.config.viewpoint_radius_m / decision.resolution_m))
+        at = cell - self.belief_offset
+        r0, c0 = max(0, at[0] - r), max(0, at[1] - r)
+        patch = self.target_belief[r0 : at[0] + r + 1, c0 : at[1] + r + 1]
+        if patch.sum() <= 0:
+            return None
+        rr, cc = np.nonzero(patch)
+        w = patch[rr, cc]
+        centre = np.array([np.average(rr, weights=w) + r0, np.average(cc, weights=w) + c0]) + self.belief_offset
+        x, y = decision.obs.internal.cell_to_world(np.round(centre).astype(np.int64))
+        return (float(x), float(y))

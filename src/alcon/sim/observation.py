@@ -35,3 +35,7 @@ class Observation:
     """Index of this decision (0-based)."""
     visited_cells: np.ndarray
     """``(n, 2)`` cells the robot has stood on."""
+    view_distance_m: np.ndarray
+    """Full-grid map of the shortest distance from which each cell has been seen (inf where
+    never). A target with a cell seen from within 1.6 m would have been recognised (SPEC §3).
+    A live view: do not modify."""

@@ -42,6 +42,7 @@ class Simulation:
         self.decisions = 0
         self.success = False
         self.trajectory: list[tuple[int, int]] = [spec.start_cell]
+        self.view_distance_m = np.full(scene.grid.shape, np.inf)
         self._targets = {t.object_id: scene.workspace.objects[t.object_id] for t in spec.targets}
         self._target_ids = np.array(sorted(self._targets), dtype=np.int64)
 
@@ -62,6 +63,9 @@ class Simulation:
         """Take one view; map it, detect, and check recognition. Returns the visible cells."""
         visible = self.scene.sensor.visible_cells(self.cell, self.yaw_rad)
         self.internal.integrate(visible)
+        rows, cols = visible[:, 0], visible[:, 1]
+        range_m = np.hypot(rows - self.cell[0], cols - self.cell[1]) * self.scene.grid.resolution_m
+        self.view_distance_m[rows, cols] = np.minimum(self.view_distance_m[rows, cols], range_m)
         xy = self.world_xy
         self.detector.update(visible, xy, self.decisions, self.rng)
         ids = self.scene.object_id[visible[:, 0], visible[:, 1]]
@@ -133,4 +137,5 @@ class Simulation:
             prior=self.prior,
             decision=self.decisions,
             visited_cells=np.asarray(self.trajectory, dtype=np.int64),
+            view_distance_m=self.view_distance_m,
         )
