@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 
 from alcon.learning.belief import BeliefConfig, BeliefPlanner
 from alcon.planning.decision import Decision
@@ -91,9 +92,29 @@ def test_negative_information_moves_the_subgoal_away_from_a_seen_region() -> Non
     # Having looked at the whole west half from close by without recognising the target sends
     # the robot east, although the west PVP is nearer ...
     assert plan(hall(), [WEST_PVP, EAST_PVP], seen_west_of(50)).last.cell[1] > 60
-    # ... and without the negative information (seen_discount 0) it would still go west.
-    no_info = BeliefConfig(seen_discount=0.0)
-    assert plan(hall(), [WEST_PVP, EAST_PVP], seen_west_of(50), no_info).last.cell[1] < 47
+    # ... because the west PVP keeps 1 - 0.99 = 1% of its weight (its table, the only possible
+    # landmark within 1.6 m, was seen from 1 m), the east one 1 - 0.99 * (1 - 0.65) = 65.35%
+    # (its table seen from 3.2 m only).
+    p = plan(hall(), [WEST_PVP, EAST_PVP], seen_west_of(50))
+    assert p.belief is not None
+    at = lambda cell: p.belief[cell[0] - p.belief_offset[0], cell[1] - p.belief_offset[1]]  # noqa: E731
+    assert at(WEST_PVP) == pytest.approx(0.01) and at(EAST_PVP) == pytest.approx(0.6535)
+
+
+def test_no_pvp_on_or_next_to_an_obstacle_nor_inside_a_closed_pocket() -> None:
+    # A pillar 0.7 m square, seen only from outside: its 0.5 m unknown core (rows 6..10, cols
+    # 39..43) touches no known free cell.
+    cells = hall()
+    cells[5:12, 38:45] = OCCUPIED
+    cells[6:11, 39:44] = UNKNOWN
+    p = plan(cells, [(8, 48)])
+    assert p.belief is not None
+    at = lambda cell: p.belief[cell[0] - p.belief_offset[0], cell[1] - p.belief_offset[1]]  # noqa: E731
+    # The core's centre (0.3 m from any obstacle) is out as a closed pocket; the pillar's face
+    # and a cell 0.1 m from it (within the 0.18 m robot radius) are out as blocked; 0.2 m away
+    # is a possible PVP.
+    assert at((8, 41)) == 0.0 and at((8, 44)) == 0.0 and at((8, 45)) == 0.0
+    assert at((8, 46)) > 0.0
 
 
 def test_the_monitor_fires_on_a_wrong_prior_and_not_on_a_right_one() -> None:

@@ -39,6 +39,7 @@ from alcon.semantics.score_map import draw_disk
 from alcon.sim.episodes import EpisodeSpec
 from alcon.sim.observation import Observation
 from alcon.world.grid import FREE, UNKNOWN
+from alcon.world.traversability import ROBOT_RADIUS_M
 
 ScoreFn = Callable[[Decision], NDArray[np.uint8]]
 """Returns the TFP score map over the whole internal grid."""
@@ -81,7 +82,9 @@ class BeliefConfig:
     visit_reach_m: float = 1.6
     """A visit goal is valued by the hypotheses within this distance of it (those it resolves)."""
     tried_radius_cells: float = 5.0
-    """Visit goals are not set again within this many cells of one already reached."""
+    """Visit goals are not set again within this many cells of a reached one that did not help."""
+    visit_progress: float = 0.01
+    """A visit helped when it lowered the belief mass by at least this share."""
 
 
 def _disk(radius_cells: float) -> NDArray[np.float64]:
@@ -112,6 +115,7 @@ class BeliefPlanner(Planner):
         self._initial_mass: float | None = None
         self._goal: tuple[int, int] | None = None
         self._inspecting = False
+        self._mass_before_visit = 0.0
         self._tried = np.zeros((0, 2), dtype=np.int64)
         self.belief: NDArray[np.float64] | None = None
         self.target_belief: NDArray[np.float64] | None = None
@@ -165,9 +169,19 @@ class BeliefPlanner(Planner):
         known_free = cells == FREE
         unknown = cells == UNKNOWN
         prior_unknown = obs.prior.grid.cells[window] == UNKNOWN
+        # A PVP is a traversable cell: none on or next to a known obstacle.
+        blocked = ndimage.distance_transform_edt(known_free | unknown) * res <= ROBOT_RADIUS_M
         weight = np.select(
-            [prior_free | known_free, unknown & prior_unknown, unknown], [1.0, c.outside_weight, c.unknown_weight], 0.0
+            [blocked, known_free | prior_free, prior_unknown], [0.0, 1.0, c.outside_weight], c.unknown_weight
         ) * disk
+        # Unknown pockets that touch no known free cell (nor the window's edge) are the insides
+        # of walls and furniture: no PVP there.
+        pockets, _ = ndimage.label(unknown)
+        open_ids = np.unique(np.concatenate([
+            pockets[unknown & ndimage.binary_dilation(known_free, np.ones((3, 3), dtype=bool))],
+            pockets[0], pockets[-1], pockets[:, 0], pockets[:, -1],
+        ]))
+        weight[unknown & ~np.isin(pockets, open_ids[open_ids > 0])] = 0.0
         if self._initial_mass is None:
             self._initial_mass = float(weight.sum())
         # Negative information: a landmark seen from r metres without being detected or
@@ -208,7 +222,9 @@ class BeliefPlanner(Planner):
             self.prior_failed = True
             return self.fallback.choose(decision)
         if self._inspecting and self._goal is not None and np.abs(np.subtract(decision.obs.cell, self._goal)).max() <= 2:
-            self._tried = np.vstack([self._tried, self._goal])
+            # A visit that resolved next to nothing (a wall between) is not set again.
+            if self.evidence_mass > (1.0 - c.visit_progress) * self._mass_before_visit:
+                self._tried = np.vstack([self._tried, self._goal])
         frontier_cells = np.array([f.goal for f in decision.frontiers], dtype=np.int64).reshape(-1, 2)
         frontier_m = np.array([f.distance_m for f in decision.frontiers], dtype=float)
         visit_cells, visit_m = self._visit_candidates(decision)
@@ -224,6 +240,7 @@ class BeliefPlanner(Planner):
                 best = int(keep[0])
         self._goal = (int(goals[best, 0]), int(goals[best, 1]))
         self._inspecting = best >= len(frontier_cells)
+        self._mass_before_visit = self.evidence_mass
         return Subgoal(self._goal, self._look_xy(decision, goals[best]) if self._inspecting else None)
 
     def _hypotheses(self, res: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
