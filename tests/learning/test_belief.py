@@ -72,6 +72,11 @@ def plan(
     return planner
 
 
+def belief_at(planner: BeliefPlanner, cell: tuple[int, int]) -> float:
+    assert planner.belief is not None
+    return float(planner.belief[cell[0] - planner.belief_offset[0], cell[1] - planner.belief_offset[1]])
+
+
 def test_an_unexplored_hall_sends_the_robot_to_the_nearer_pvp_facing_its_table() -> None:
     p = plan(hall(), [WEST_PVP, EAST_PVP])
     goal = p.last.cell
@@ -96,9 +101,7 @@ def test_negative_information_moves_the_subgoal_away_from_a_seen_region() -> Non
     # landmark within 1.6 m, was seen from 1 m), the east one 1 - 0.99 * (1 - 0.65) = 65.35%
     # (its table seen from 3.2 m only).
     p = plan(hall(), [WEST_PVP, EAST_PVP], seen_west_of(50))
-    assert p.belief is not None
-    at = lambda cell: p.belief[cell[0] - p.belief_offset[0], cell[1] - p.belief_offset[1]]  # noqa: E731
-    assert at(WEST_PVP) == pytest.approx(0.01) and at(EAST_PVP) == pytest.approx(0.6535)
+    assert belief_at(p, WEST_PVP) == pytest.approx(0.01) and belief_at(p, EAST_PVP) == pytest.approx(0.6535)
 
 
 def test_no_pvp_on_or_next_to_an_obstacle_nor_inside_a_closed_pocket() -> None:
@@ -108,13 +111,11 @@ def test_no_pvp_on_or_next_to_an_obstacle_nor_inside_a_closed_pocket() -> None:
     cells[5:12, 38:45] = OCCUPIED
     cells[6:11, 39:44] = UNKNOWN
     p = plan(cells, [(8, 48)])
-    assert p.belief is not None
-    at = lambda cell: p.belief[cell[0] - p.belief_offset[0], cell[1] - p.belief_offset[1]]  # noqa: E731
     # The core's centre (0.3 m from any obstacle) is out as a closed pocket; the pillar's face
     # and a cell 0.1 m from it (within the 0.18 m robot radius) are out as blocked; 0.2 m away
     # is a possible PVP.
-    assert at((8, 41)) == 0.0 and at((8, 44)) == 0.0 and at((8, 45)) == 0.0
-    assert at((8, 46)) > 0.0
+    assert [belief_at(p, (8, col)) for col in (41, 44, 45)] == [0.0, 0.0, 0.0]
+    assert belief_at(p, (8, 46)) > 0.0
 
 
 def test_the_monitor_fires_on_a_wrong_prior_and_not_on_a_right_one() -> None:

@@ -34,12 +34,13 @@ from numpy.typing import NDArray
 from scipy import ndimage, signal
 
 from alcon.planning.base import Planner
+from alcon.learning.planners import window_with_disks
 from alcon.planning.decision import Decision, Subgoal
 from alcon.semantics.score_map import draw_disk
 from alcon.sim.episodes import EpisodeSpec
 from alcon.sim.observation import Observation
 from alcon.world.grid import FREE, UNKNOWN
-from alcon.world.traversability import ROBOT_RADIUS_M
+from alcon.world.traversability import EIGHT_CONNECTED, ROBOT_RADIUS_M, clearance_m
 
 ScoreFn = Callable[[Decision], NDArray[np.uint8]]
 """Returns the TFP score map over the whole internal grid."""
@@ -121,21 +122,6 @@ class BeliefPlanner(Planner):
         self.target_belief: NDArray[np.float64] | None = None
         self.belief_offset = np.zeros(2, dtype=np.int64)
 
-    # The belief lives on a window covering the known area and every prior disk.
-    def _window(self, decision: Decision) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
-        obs = decision.obs
-        lo = decision.offset.copy()
-        hi = decision.offset + decision.cells.shape
-        res = decision.resolution_m
-        for (x, y), k in zip(obs.prior.predictions_xy, obs.prior.k_m):
-            c = obs.internal.world_to_cell((x, y))
-            r = int(math.ceil(k / res)) + 1
-            lo = np.minimum(lo, c - r)
-            hi = np.maximum(hi, c + r + 1)
-        lo = np.maximum(lo, 0)
-        hi = np.minimum(hi, obs.internal.shape)
-        return lo, hi
-
     def miss_probability(self, view_distance_m: NDArray[np.float64]) -> NDArray[np.float64]:
         """Chance that a landmark on a cell seen from this distance went unnoticed.
 
@@ -157,10 +143,10 @@ class BeliefPlanner(Planner):
         c = self.config
         obs = decision.obs
         res = decision.resolution_m
-        lo, hi = self._window(decision)
+        lo, hi = window_with_disks(decision, list(obs.prior.k_m))  # the known area and every prior disk
         window = (slice(lo[0], hi[0]), slice(lo[1], hi[1]))
         cells = obs.internal.cells[window]
-        prior_free = obs.prior.grid.cells[window] == FREE
+        prior_cells = obs.prior.grid.cells[window]
         rr, cc = np.mgrid[window]
         xy = obs.internal.cell_to_world(np.stack([rr, cc], axis=-1))
         disk = np.zeros(cells.shape, dtype=bool)
@@ -168,19 +154,18 @@ class BeliefPlanner(Planner):
             disk |= np.hypot(xy[..., 0] - px, xy[..., 1] - py) <= max(k, res)
         known_free = cells == FREE
         unknown = cells == UNKNOWN
-        prior_unknown = obs.prior.grid.cells[window] == UNKNOWN
+        occupied = ~known_free & ~unknown
         # A PVP is a traversable cell: none on or next to a known obstacle.
-        blocked = ndimage.distance_transform_edt(known_free | unknown) * res <= ROBOT_RADIUS_M
+        blocked = clearance_m(occupied, res) < ROBOT_RADIUS_M
         weight = np.select(
-            [blocked, known_free | prior_free, prior_unknown], [0.0, 1.0, c.outside_weight], c.unknown_weight
+            [blocked, known_free | (prior_cells == FREE), prior_cells == UNKNOWN],
+            [0.0, 1.0, c.outside_weight], c.unknown_weight,
         ) * disk
-        # Unknown pockets that touch no known free cell (nor the window's edge) are the insides
-        # of walls and furniture: no PVP there.
+        # Unknown cells at the mapped area's edge; pockets of unknown that touch none of them
+        # (nor the window's edge) are the insides of walls and furniture: no PVP there.
+        edge = unknown & ndimage.binary_dilation(known_free, EIGHT_CONNECTED)
         pockets, _ = ndimage.label(unknown)
-        open_ids = np.unique(np.concatenate([
-            pockets[unknown & ndimage.binary_dilation(known_free, np.ones((3, 3), dtype=bool))],
-            pockets[0], pockets[-1], pockets[:, 0], pockets[:, -1],
-        ]))
+        open_ids = np.unique(np.concatenate([pockets[edge], pockets[0], pockets[-1], pockets[:, 0], pockets[:, -1]]))
         weight[unknown & ~np.isin(pockets, open_ids[open_ids > 0])] = 0.0
         if self._initial_mass is None:
             self._initial_mass = float(weight.sum())
@@ -191,8 +176,7 @@ class BeliefPlanner(Planner):
         # obstacles around it, or lie in unknown space right at the mapped area's edge (deeper
         # unknown cells are inside walls, or beyond them).
         kernel = _disk(c.viewpoint_radius_m / res)
-        edge = unknown & ndimage.binary_dilation(known_free, np.ones((3, 3), dtype=bool))
-        holder = (~known_free & ~unknown) | edge
+        holder = occupied | edge
         unnoticed = holder * self.miss_probability(obs.view_distance_m[window])
         n_holder = _conv(holder.astype(float), kernel)
         n_unnoticed = _conv(unnoticed, kernel)

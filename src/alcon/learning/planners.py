@@ -45,6 +45,19 @@ class MonitorConfig:
     """Share of p_M in the blend."""
 
 
+def window_with_disks(decision: Decision, radii_m: list[float]) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    """Full-grid ``(lo, hi)`` cells of the decision's known window grown to hold a disk of each
+    radius around the matching predicted PVP, clipped to the grid."""
+    obs = decision.obs
+    lo = decision.offset.copy()
+    hi = decision.offset + decision.cells.shape
+    for xy, radius_m in zip(obs.prior.predictions_xy, radii_m):
+        c = obs.internal.world_to_cell(xy)
+        r = int(math.ceil(radius_m / decision.resolution_m)) + 1
+        lo, hi = np.minimum(lo, c - r), np.maximum(hi, c + r + 1)
+    return np.maximum(lo, 0), np.minimum(hi, obs.internal.shape)
+
+
 @dataclass
 class Canvas:
     """A window of the internal map in which score maps are drawn."""
@@ -58,13 +71,7 @@ class Canvas:
     @classmethod
     def for_decision(cls, decision: Decision) -> Canvas:
         obs = decision.obs
-        lo = decision.offset.copy()
-        hi = decision.offset + decision.cells.shape
-        for (x, y), k in zip(obs.prior.predictions_xy, obs.prior.k_m):
-            c = obs.internal.world_to_cell((x, y))
-            r = int(math.ceil(ALC_DISK_RADIUS_M / decision.resolution_m)) + 1
-            lo, hi = np.minimum(lo, c - r), np.maximum(hi, c + r + 1)
-        lo, hi = np.maximum(lo, 0), np.minimum(hi, obs.internal.shape)
+        lo, hi = window_with_disks(decision, [ALC_DISK_RADIUS_M] * len(obs.prior.predictions_xy))
         mapped = obs.internal.cells[lo[0] : hi[0], lo[1] : hi[1]] != UNKNOWN
         return cls(lo, mapped, decision.resolution_m)
 
