@@ -13,7 +13,7 @@ import math
 import numpy as np
 import pytest
 
-from alcon.learning.belief import BeliefConfig, BeliefPlanner
+from alcon.learning.belief import BeliefConfig, BeliefPlanner, best_views
 from alcon.planning.decision import Decision
 from alcon.planning.geometric import NearestFrontier
 from alcon.sim.episodes import EpisodeConfig, EpisodeSpec, TargetSpec
@@ -82,8 +82,25 @@ def test_an_unexplored_hall_sends_the_robot_to_the_nearer_pvp_facing_its_table()
     goal = p.last.cell
     # Within 1.6 m of the west table, looking at it.
     assert math.hypot(goal[0] - 20, goal[1] - 15) <= 16 and goal[1] < 47
+    # The table is the only landmark within 1.6 m of the goal, so the view is centred on it.
     look = p.last.look_at_xy
-    assert look is not None and abs(look[0] - 1.55) <= 0.2 and abs(look[1] - 2.05) <= 0.2
+    x, y = xy(goal)
+    assert look is not None
+    assert math.atan2(look[1] - y, look[0] - x) == pytest.approx(math.atan2(2.05 - y, 1.55 - x), abs=math.radians(3))
+
+
+def test_a_view_takes_in_the_most_landmark_mass_one_40_degree_cone_holds() -> None:
+    # From (0, 0): mass 1 due east (0°), 2 due north (90°), 1.5 due south, 5 out of the 1.6 m reach.
+    landmarks = np.array([[0, 5], [5, 0], [-3, 0], [0, -30]])
+    gain, look = best_views(np.array([[0, 0]]), landmarks, np.array([1.0, 2.0, 1.5, 5.0]), 16, 40.0)
+    assert gain[0] == 2.0 and look[0] == pytest.approx(math.pi / 2, abs=1e-9)
+    # North (90°, mass 3) and 29° further on (atan2(9, -5) = 119.05°, mass 1) fit one view, worth
+    # more than east's 3.5; it looks between them (104.52°), not at their weighted mean (97.3°),
+    # so that both are within its 20° half-angle.
+    landmarks = np.array([[10, 0], [9, -5], [0, 8]])
+    gain, look = best_views(np.array([[0, 0]]), landmarks, np.array([3.0, 1.0, 3.5]), 16, 40.0)
+    assert gain[0] == 4.0
+    assert math.degrees(look[0]) == pytest.approx((90 + math.degrees(math.atan2(9, -5))) / 2)
 
 
 def test_unnoticed_chance_falls_with_the_view_distance() -> None:

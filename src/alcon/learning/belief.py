@@ -14,13 +14,17 @@ A belief over the PVP's true position, in the internal map's frame:
 * **semantic likelihood**: the TFP score map, blurred over 2 m, multiplies the weight by
   ``1 + semantic_gain · score/255``.
 
-The subgoal is the candidate with the most belief mass per metre of cost, where a PVP hypothesis
-is reached through a subgoal at the geodesic cost to it plus the straight line on. Candidates
-are the frontiers and, [ours], mapped cells next to PVP hypotheses whose landmark cells could still
-be unnoticed (the 40° view misses much of what the robot passes). Hysteresis keeps the current
-goal unless another is better by more than 10%. A prior-consistency monitor declares the prior
-failed when the disk keeps less than 5% of its initial mass (before the semantic factor) while no
-target is seen, and hands over to the ON planner (recovery, SPEC §4.7).
+The subgoal is the candidate with the most belief mass per metre of cost. Candidates are
+
+* every reachable frontier cell: a PVP hypothesis is reached through it at the geodesic cost to
+  it, weighted by ``distance_weight``, plus the straight line on;
+* [ours] *visits*: mapped cells of the disk next to landmark cells that could still be
+  unnoticed (the 40° view misses much of what the robot passes). A visit is worth the unnoticed
+  landmark mass that one 40° view from it, within 1.6 m, takes in, and the robot looks that way.
+
+Hysteresis keeps the current goal unless another is better by more than 10%. A prior-consistency
+monitor declares the prior failed when the disk keeps less than 5% of its initial mass (before the
+semantic factor) while no target is seen, and hands over to the ON planner (recovery, SPEC §4.7).
 """
 
 from __future__ import annotations
@@ -32,6 +36,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 from scipy import ndimage, signal
+from scipy.spatial import cKDTree
 
 from alcon.planning.base import Planner
 from alcon.learning.planners import window_with_disks
@@ -39,6 +44,7 @@ from alcon.planning.decision import Decision, Subgoal
 from alcon.semantics.score_map import draw_disk
 from alcon.sim.episodes import EpisodeSpec
 from alcon.sim.observation import Observation
+from alcon.sim.sensor import FovConfig
 from alcon.world.grid import FREE, UNKNOWN
 from alcon.world.traversability import EIGHT_CONNECTED, ROBOT_RADIUS_M, clearance_m
 
@@ -74,14 +80,22 @@ class BeliefConfig:
     """Keep the current goal unless its value falls more than this fraction below the best."""
     failure_mass: float = 0.05
     """The prior fails when its mass falls below this share of the initial mass."""
-    min_move_m: float = 1.0
-    """A visit goal must be at least this far away: one view where the robot stands adds little."""
+    min_move_m: float = 0.5
+    """A goal must be at least this far away: a view from where the robot stands adds little.
+    [ours] 0.5 m gave 0.005 more SPL than 1 m on development seeds 22 and 23, at the price of a
+    few more episodes that run out of decisions while creeping along a frontier."""
     cost_offset_m: float = 1.0
     """Added to every cost, so that goals next to the robot are not valued without bound."""
+    distance_weight: float = 0.5
+    """Weight of the geodesic cost to a frontier against the straight line on from it. [ours] With
+    weight 1 (the oracle's cost), re-chosen at every decision, the robot drifts to cheap nearby
+    frontiers; below 1 it keeps heading for the belief, as ``alc``'s snap to the frontier cell
+    nearest its point does (weight 0). 0.5 and 0.75 tied best of 0.25, 0.5, 0.75 and 1 on
+    development seeds 22 and 23."""
     block_m: float = 0.3
     """PVP hypotheses are summed into blocks, and visit goals spaced, this far apart."""
-    visit_reach_m: float = 1.6
-    """A visit goal is valued by the hypotheses within this distance of it (those it resolves)."""
+    fov_deg: float = FovConfig.fov_deg
+    """The camera's opening: a visit looks at the best cone of this width."""
     tried_radius_cells: float = 5.0
     """Visit goals are not set again within this many cells of a reached one that did not help."""
     visit_progress: float = 0.01
@@ -209,14 +223,18 @@ class BeliefPlanner(Planner):
             # A visit that resolved next to nothing (a wall between) is not set again.
             if self.evidence_mass > (1.0 - c.visit_progress) * self._mass_before_visit:
                 self._tried = np.vstack([self._tried, self._goal])
-        frontier_cells = np.array([f.goal for f in decision.frontiers], dtype=np.int64).reshape(-1, 2)
-        frontier_m = np.array([f.distance_m for f in decision.frontiers], dtype=float)
+        frontier_cells, frontier_m = self._frontier_candidates(decision)
         visit_cells, visit_m = self._visit_candidates(decision)
         goals = np.concatenate([frontier_cells, visit_cells])
         if not len(goals):
             return None
-        reach_m = np.concatenate([np.full(len(frontier_cells), np.inf), np.full(len(visit_cells), c.visit_reach_m)])
-        value = self._value(decision, goals, np.concatenate([frontier_m, visit_m]), reach_m)
+        assert self.target_belief is not None
+        rows, cols = np.nonzero(self.target_belief)
+        gain, look_rad = best_views(
+            visit_cells, np.stack([rows, cols], axis=-1) + self.belief_offset, self.target_belief[rows, cols],
+            c.viewpoint_radius_m / decision.resolution_m, c.fov_deg,
+        )
+        value = np.concatenate([self._value(decision, frontier_cells, frontier_m), gain / (visit_m + c.cost_offset_m)])
         best = int(np.argmax(value))
         if self._goal is not None:
             keep = np.flatnonzero((goals == self._goal).all(axis=1))
@@ -225,7 +243,11 @@ class BeliefPlanner(Planner):
         self._goal = (int(goals[best, 0]), int(goals[best, 1]))
         self._inspecting = best >= len(frontier_cells)
         self._mass_before_visit = self.evidence_mass
-        return Subgoal(self._goal, self._look_xy(decision, goals[best]) if self._inspecting else None)
+        if not self._inspecting:
+            return Subgoal(self._goal)
+        x, y = decision.obs.internal.cell_to_world(goals[best])
+        heading = look_rad[best - len(frontier_cells)]
+        return Subgoal(self._goal, (float(x + math.cos(heading)), float(y + math.sin(heading))))
 
     def _hypotheses(self, res: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """The belief summed into blocks of ``block_m``: block centres (full-grid cells) and masses."""
@@ -239,23 +261,39 @@ class BeliefPlanner(Planner):
         centres = np.stack([rows, cols], axis=-1) * b + (b - 1) / 2.0 + self.belief_offset
         return centres, blocks[rows, cols]
 
-    def _value(
-        self, decision: Decision, goals: NDArray[np.int64], dist_m: NDArray[np.float64], reach_m: NDArray[np.float64]
-    ) -> NDArray[np.float64]:
-        """Belief mass per metre of cost: ``sum_p b(p) / (d(g) + |g - p| + 1 m)`` over the
-        hypotheses ``p`` within ``reach_m`` of each goal ``g``.
+    def _value(self, decision: Decision, goals: NDArray[np.int64], dist_m: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Belief mass per metre of cost: ``sum_p b(p) / (w d(g) + |g - p| + 1 m)`` for each
+        frontier cell ``g``, with ``w`` the ``distance_weight``.
 
         A hypothesis is reached through ``g`` at the geodesic cost to ``g`` plus the straight
-        line on (the oracle's rule), so a concentrated belief makes this the oracle's choice
-        and a broad one favours cheap goals next to much mass.
+        line on (the oracle's rule), so a concentrated belief leads toward it and a broad one
+        favours cheap goals next to much mass.
         """
+        c = self.config
         res = decision.resolution_m
         centres, mass = self._hypotheses(res)
+        cost_m = c.distance_weight * dist_m + c.cost_offset_m
         if not len(mass):
-            return 1.0 / (dist_m + self.config.cost_offset_m)
+            return 1.0 / cost_m
         straight_m = np.hypot(goals[:, None, 0] - centres[None, :, 0], goals[:, None, 1] - centres[None, :, 1]) * res
-        share = np.where(straight_m <= reach_m[:, None], mass[None, :], 0.0)
-        return (share / (dist_m[:, None] + straight_m + self.config.cost_offset_m)).sum(axis=1)
+        return (mass[None, :] / (cost_m[:, None] + straight_m)).sum(axis=1)
+
+    def _frontier_candidates(self, decision: Decision) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
+        """Every reachable frontier cell at least ``min_move_m`` away, and its geodesic distance.
+
+        [ours] Cells, not one goal per cluster: a corridor's frontier is one long cluster whose
+        centre may lie far from the end that leads to the belief. When every cell is too near,
+        the clusters' goals.
+        """
+        frontiers = decision.frontiers
+        if not frontiers:
+            return np.zeros((0, 2), dtype=np.int64), np.zeros(0)
+        cells = np.concatenate([f.cells for f in frontiers])
+        dist = decision.distance_m(cells)
+        ok = np.isfinite(dist) & (dist >= self.config.min_move_m)
+        if ok.any():
+            return cells[ok], dist[ok]
+        return np.array([f.goal for f in frontiers], dtype=np.int64), np.array([f.distance_m for f in frontiers])
 
     def _visit_candidates(self, decision: Decision) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
         """Reachable known-free cells, on a ``block_m`` lattice, that may be the PVP and have
@@ -286,17 +324,40 @@ class BeliefPlanner(Planner):
         out[inside] = field[local[inside, 0], local[inside, 1]]
         return out
 
-    def _look_xy(self, decision: Decision, cell: NDArray[np.int64]) -> tuple[float, float] | None:
-        """The target belief's centre of mass within 1.6 m of ``cell``."""
-        assert self.target_belief is not None
-        r = int(math.ceil(self.config.viewpoint_radius_m / decision.resolution_m))
-        at = cell - self.belief_offset
-        r0, c0 = max(0, at[0] - r), max(0, at[1] - r)
-        patch = self.target_belief[r0 : at[0] + r + 1, c0 : at[1] + r + 1]
-        if patch.sum() <= 0:
-            return None
-        rr, cc = np.nonzero(patch)
-        w = patch[rr, cc]
-        centre = np.array([np.average(rr, weights=w) + r0, np.average(cc, weights=w) + c0]) + self.belief_offset
-        x, y = decision.obs.internal.cell_to_world(np.round(centre).astype(np.int64))
-        return (float(x), float(y))
+
+def best_views(
+    cells: NDArray[np.int64], landmarks: NDArray[np.int64], mass: NDArray[np.float64], radius_cells: float,
+    fov_deg: float, bins: int = 36,
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """For each viewpoint cell, the most landmark mass within ``radius_cells`` that one view of
+    ``fov_deg`` takes in, and the direction to look (radians; 0 toward +col, pi/2 toward +row).
+
+    Directions are binned into ``bins`` sectors and a view spans ``fov_deg`` of them; it looks
+    at the middle of what it takes in, so that all of it lies within the view's half-angle.
+    Occlusion is not modelled: a view blocked by a wall shows up as a visit that resolved
+    nothing, which is not repeated.
+    """
+    gain = np.zeros(len(cells))
+    look_rad = np.zeros(len(cells))
+    if not len(cells) or not len(landmarks):
+        return gain, look_rad
+    pairs = cKDTree(cells).sparse_distance_matrix(cKDTree(landmarks), radius_cells, output_type="ndarray")
+    i, j = pairs["i"], pairs["j"]
+    if not len(i):
+        return gain, look_rad
+    angle = np.arctan2(landmarks[j, 0] - cells[i, 0], landmarks[j, 1] - cells[i, 1])
+    sector = np.floor((angle + math.pi) / (2 * math.pi) * bins).astype(np.int64) % bins
+    per_sector = np.bincount(i * bins + sector, weights=mass[j], minlength=len(cells) * bins).reshape(len(cells), bins)
+    width = max(1, int(round(fov_deg / (360.0 / bins))))
+    views = sum(np.roll(per_sector, -k, axis=1) for k in range(width))  # views[:, s] spans sectors s .. s+width-1
+    first = np.argmax(views, axis=1)
+    gain = views[np.arange(len(cells)), first]
+    inside = (sector - first[i]) % bins < width
+    start = first * (2 * math.pi / bins) - math.pi
+    rel = (angle[inside] - start[i[inside]]) % (2 * math.pi)  # within [0, fov) of the view's first sector
+    lo = np.full(len(cells), 2 * math.pi)
+    hi = np.zeros(len(cells))
+    np.minimum.at(lo, i[inside], rel)
+    np.maximum.at(hi, i[inside], rel)
+    look_rad = np.where(gain > 0, start + (lo + hi) / 2, 0.0)
+    return gain, (look_rad + math.pi) % (2 * math.pi) - math.pi
