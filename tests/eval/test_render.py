@@ -171,6 +171,17 @@ def test_k_bins_group_episodes_by_k():
     assert table["rf"][0]["ci_lo"] <= table["rf"][0]["spl"] <= table["rf"][0]["ci_hi"]
 
 
+def test_the_spl_axis_fits_the_bands():
+    from alcon.eval.figures import band_ylim
+
+    # Bands between 0.30 and 0.41 give an axis from 0.25 to 0.46; NaN (an empty bin) is ignored.
+    lo, hi = band_ylim([np.array([0.30, np.nan]), np.array([0.41, 0.35])])
+    assert (lo, hi) == (pytest.approx(0.25), pytest.approx(0.46))
+    # Clipped to [0, 1.05]; nothing finite falls back to the whole range.
+    assert band_ylim([np.array([0.02, 1.03])]) == (0.0, 1.05)
+    assert band_ylim([np.array([np.nan])]) == (0.0, 1.05)
+
+
 def test_benchmark_figures_are_written(tmp_path):
     pytest.importorskip("matplotlib")
     from alcon.eval.figures import write_benchmark_figures

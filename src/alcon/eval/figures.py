@@ -23,6 +23,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from alcon._extras import require
 from alcon._io import atomic_write_bytes
@@ -117,14 +118,25 @@ def spl_bar(out: Path, summary: dict[str, object]) -> Path:
     return path
 
 
+def band_ylim(bands: Sequence[NDArray[np.float64]], margin: float = 0.05) -> tuple[float, float]:
+    """SPL axis limits that hold every band edge with ``margin`` to spare, within [0, 1.05]:
+    planners differ by a few hundredths, which a 0–1 axis flattens."""
+    finite = np.concatenate([np.ravel(b) for b in bands]) if len(bands) else np.zeros(0)
+    finite = finite[np.isfinite(finite)]
+    if not len(finite):
+        return 0.0, 1.05
+    return max(0.0, float(finite.min()) - margin), min(1.05, float(finite.max()) + margin)
+
+
 def spl_vs_k(out: Path, summary: dict[str, object], rows: Sequence[dict[str, object]]) -> Path:
     """``spl_vs_k.png``: SPL against K, one line and CI band per planner."""
     figure_cls, canvas_cls = _matplotlib()
     names = list(summary["planners"])  # type: ignore[arg-type]
     table = k_bin_table(names, rows)
-    fig = figure_cls(figsize=(6.0, 3.8))
+    fig = figure_cls(figsize=(7.5, 3.8))
     ax = fig.add_subplot()
     x = np.arange(len(K_BINS_M))
+    bands: list[NDArray[np.float64]] = []
     cmap = ["#4C72B0", "#DD8452", "#55A868", "#C44E52", "#8172B3", "#937860", "#DA8BC3", "#8C8C8C", "#CCB974", "#64B5CD"]
     for i, p in enumerate(names):
         cells = table[p]
@@ -134,14 +146,16 @@ def spl_vs_k(out: Path, summary: dict[str, object], rows: Sequence[dict[str, obj
         colour = cmap[i % len(cmap)]
         ax.plot(x, mean, marker="o", color=colour, label=p, linewidth=1.5)
         ax.fill_between(x, lo, hi, color=colour, alpha=0.15, linewidth=0)
+        bands += [lo, hi]
     counts = [int(max(c["n"] for c in (table[p][j] for p in names))) if names else 0 for j in range(len(K_BINS_M))]
     ax.set_xticks(x, [f"{lo:g}–{hi:g}\nn={n}" for (lo, hi), n in zip(K_BINS_M, counts)])
     ax.set_xlabel("prior uncertainty K (m)")
     ax.set_ylabel("SPL")
-    ax.set_ylim(0.0, 1.05)
+    ax.set_ylim(*band_ylim(bands))
+    ax.grid(axis="y", alpha=0.3)
     ax.set_title("SPL against K (95% bootstrap bands)", fontsize=10)
     if names:
-        ax.legend(fontsize=8, ncol=min(4, len(names)), loc="upper right", frameon=False)
+        ax.legend(fontsize=8, loc="center left", bbox_to_anchor=(1.0, 0.5), frameon=False)
     fig.text(0.5, 0.01, _caption(summary), ha="center", fontsize=7, color="#555555")
     fig.tight_layout(rect=(0, 0.04, 1, 1))
     path = out / "spl_vs_k.png"
