@@ -24,7 +24,7 @@ from alcon.sim.observation import Observation
 from alcon.sim.scene import Scene
 from alcon.world.catalog import open_workspace
 from alcon.world.grid import UNKNOWN, Grid
-from alcon.eval.planners import make_planner
+from alcon.planners.registry import make_planner
 
 SHARED = Path(__file__).resolve().parents[2] / "shared" / "data" / "workspaces" / "buildings"
 
@@ -72,8 +72,8 @@ def main() -> None:
     import torch
 
     torch.set_num_threads(1)
-    planner = make_planner(args.planner)
-    planner.reset(obs, rng, truth=spec)
+    planner = make_planner(args.planner, truth=spec)
+    planner.reset(obs, rng)
     times, plan_times = [], []
     for _ in range(args.repeat + 3):
         t0 = time.perf_counter()

@@ -35,7 +35,7 @@ def _run_options(p: argparse.ArgumentParser, planners: str, out: str) -> None:
 
 
 def _add_benchmark(sub: argparse._SubParsersAction) -> None:
-    from alcon.eval.planners import PLANNER_NAMES
+    from alcon.planners.registry import PLANNER_NAMES
 
     p = sub.add_parser("benchmark", help="run planners on identical LD-ALC episodes and report SPL with 95%% CIs",
                        description="Run planners on identical LD-ALC episodes; write summary.json, episodes.sqlite and report.md.")
@@ -46,7 +46,7 @@ def _add_benchmark(sub: argparse._SubParsersAction) -> None:
 def _benchmark_config(args: argparse.Namespace):  # -> alcon.eval.benchmark.BenchmarkConfig
     """Check the shared options and every map, before anything is written."""
     from alcon.eval.benchmark import BenchmarkConfig
-    from alcon.eval.planners import parse_planners
+    from alcon.planners.registry import parse_planners
     from alcon.eval.runner import RunConfig
     from alcon.sim.episodes import EpisodeConfig
     from alcon.world.catalog import procedural_names
@@ -86,7 +86,7 @@ def _benchmark(args: argparse.Namespace) -> int:
 
 
 def _add_study(sub: argparse._SubParsersAction) -> None:
-    from alcon.eval.planners import PLANNER_NAMES, RULE_VARIANTS
+    from alcon.planners.registry import PLANNER_NAMES, RULE_VARIANTS
 
     p = sub.add_parser("study", help="the SPL-vs-K sweep and the prior-failure study, with reports and figures",
                        description="Run a study: several benchmarks or a binned analysis, written as report.md plus PNG figures.")
@@ -159,7 +159,7 @@ def _episode_options(p: argparse.ArgumentParser) -> None:
 
 
 def _add_render(sub: argparse._SubParsersAction) -> None:
-    from alcon.eval.planners import PLANNER_NAMES
+    from alcon.planners.registry import PLANNER_NAMES
 
     p = sub.add_parser("render", help="draw one episode of one planner as a GIF (a frame per decision) or a PNG (the end)",
                        description="Run one LD-ALC episode and draw it: true map, internal map, frontiers, score map, "
@@ -184,8 +184,8 @@ def _episode_config(args: argparse.Namespace):  # -> alcon.sim.episodes.EpisodeC
 
 
 def _render(args: argparse.Namespace) -> int:
-    from alcon.eval.planners import parse_planners
-    from alcon.eval.render import render_episode
+    from alcon.planners.registry import parse_planners
+    from alcon.viz.render import render_episode
     from alcon.eval.runner import RunConfig, episode_spec
 
     names = parse_planners(args.planner)

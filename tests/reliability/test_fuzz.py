@@ -478,7 +478,7 @@ def _truth(case: dict[str, Any], frame: GridFrame, pvp_xy: list[tuple[float, flo
 
 
 def _plan(case: dict[str, Any], target: str | None = None) -> None:
-    from alcon.eval.planners import make_planner
+    from alcon.planners.registry import make_planner
     from alcon.planning.decision import Decision, Subgoal
 
     obs, frame, pvp_xy, pred = _observation(case)

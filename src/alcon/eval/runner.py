@@ -8,18 +8,17 @@ each get their own stream, ``[seed, i, 1]`` and ``[seed, i, 2]``.
 from __future__ import annotations
 
 import statistics
-import time
 import warnings
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from functools import lru_cache
 
 import numpy as np
 
 from alcon.eval.metrics import soft_spl, spl
-from alcon.eval.planners import make_planner
-from alcon.planning.decision import Decision, Subgoal
-from alcon.planning.geometric import RandomFrontier
+from alcon.planners.base import Planner
+from alcon.planners.episode import Trace, run_protocol
+from alcon.planners.registry import PlannerSource, make_planner
 from alcon.sim.episodes import EpisodeConfig, EpisodeSpec, sample_episode
 from alcon.sim.scene import Scene
 from alcon.sim.simulation import Simulation
@@ -27,8 +26,6 @@ from alcon.world.catalog import open_workspace
 
 SAMPLE_ATTEMPTS: int = 50
 """Workspace draws per episode before the episode is skipped."""
-
-Trace = Callable[[Simulation, Decision, Subgoal | None], None]
 
 
 @dataclass(frozen=True)
@@ -64,67 +61,24 @@ def episode_spec(config: RunConfig, episode: int) -> EpisodeSpec | None:
 
 
 def run_episode(
-    config: RunConfig, spec: EpisodeSpec, planner_name: str, trace: Trace | None = None
+    config: RunConfig, spec: EpisodeSpec, planner: PlannerSource, trace: Trace | None = None
 ) -> dict[str, object]:
-    """Run one planner on one episode; return its ``episodes.sqlite`` row."""
+    """Run one planner on one episode; return its ``episodes.sqlite`` row.
+
+    ``planner`` is a registered name, a fresh :class:`Planner`, or a factory of the episode's
+    truth. The protocol is :func:`alcon.planners.episode.run_protocol`'s.
+    """
     scene = scene_for(spec.workspace, config.furnish_seed)
-    ep = config.episode
-    sim = Simulation(scene, spec, ep, np.random.default_rng([spec.seed, spec.episode, 1]))
-    planner_rng = np.random.default_rng([spec.seed, spec.episode, 2])
-    planner = make_planner(planner_name)
-    warmup = RandomFrontier()
-    sim.scan()
-    first = sim.observation()
-    planner.reset(first, planner_rng, truth=spec)
-    warmup.reset(first, planner_rng)
-    times_ms: list[float] = []
-    subgoals: list[tuple[int, int]] = []
-    reached: dict[tuple[int, int], int] = {}
-    idle = 0
-    while not sim.done:
-        t0 = time.perf_counter()
-        decision = Decision(sim.observation(), blacklist=subgoals)
-        active = warmup if sim.decisions < ep.rf_decisions else planner
-        goal = active.plan(decision)
-        times_ms.append((time.perf_counter() - t0) * 1e3)
-        if trace is not None:
-            trace(sim, decision, goal)
-        sim.decisions += 1
-        path = decision.path_to(goal.cell) if goal is not None else np.zeros((0, 2), np.int64)
-        if len(path) <= 1:
-            # Nothing reachable to do: look around once; twice in a row ends the episode.
-            idle += 1
-            if idle >= 2:
-                break
-            sim.scan()
-            if goal is not None:
-                subgoals.append(goal.cell)
-            continue
-        idle = 0
-        sim.follow(path)
-        if sim.done:
-            break
-        if abs(sim.cell[0] - goal.cell[0]) + abs(sim.cell[1] - goal.cell[1]) <= 2:
-            # Reached. A frontier that stays open after a second visit is given up on.
-            reached[goal.cell] = reached.get(goal.cell, 0) + 1
-            if reached[goal.cell] >= 2:
-                subgoals.append(goal.cell)
-        look = goal.look_at_xy
-        if look is not None:
-            xy = sim.world_xy
-            sim.turn_to(float(np.arctan2(look[1] - xy[1], look[0] - xy[0])))
-        else:
-            yaw = decision.unknown_side_yaw(goal.cell)
-            if yaw is not None:
-                sim.turn_to(yaw)
-            if reached.get(goal.cell, 0) >= 1 and decision.unknown_side_yaw(goal.cell) is not None:
-                sim.scan()  # the frontier's far side was not covered by one view
-    if trace is not None:
-        trace(sim, Decision(sim.observation(), blacklist=subgoals), None)
-    dtg = float(scene.goal_field(spec.object_ids).distance_m[sim.cell])
-    if sim.success:
-        dtg = 0.0
-    return episode_row(spec, planner_name, sim, dtg, times_ms, config.furnish_seed)
+    sim = Simulation(scene, spec, config.episode, np.random.default_rng([spec.seed, spec.episode, 1]))
+    if isinstance(planner, str):
+        instance = make_planner(planner, truth=spec, episode=config.episode)
+    elif isinstance(planner, Planner):
+        instance = planner
+    else:
+        instance = planner(spec)
+    times_ms = run_protocol(sim, instance, np.random.default_rng([spec.seed, spec.episode, 2]), trace)
+    dtg = 0.0 if sim.success else float(scene.goal_field(spec.object_ids).distance_m[sim.cell])
+    return episode_row(spec, instance.name, sim, dtg, times_ms, config.furnish_seed)
 
 
 def episode_row(

@@ -33,6 +33,12 @@ class Subgoal:
     look_at_xy: tuple[float, float] | None = None
     """Point to face on arrival; None faces the subgoal's unknown side."""
 
+    @classmethod
+    def at(cls, cell: ArrayLike, look_at_xy: tuple[float, float] | None = None) -> Subgoal:
+        """A subgoal at an integer cell given as any 2-sequence (e.g. a numpy row)."""
+        r, c = np.asarray(cell).reshape(2)
+        return cls((int(r), int(c)), look_at_xy)
+
 
 def _window_with(window: tuple[slice, slice], cell: tuple[int, int]) -> tuple[slice, slice]:
     """``window`` grown to hold ``cell`` (the robot may stand outside the known area, e.g. on an

@@ -53,11 +53,8 @@ class Prior:
     @cached_property
     def grid(self) -> Grid:
         """The drifted obstacle grid, resampled into the internal map's frame (nearest cell)."""
-        res = self.truth.resolution_m
-        origin = np.asarray(self.truth.frame.origin_xy)
-        to_index = lambda xy: (np.asarray(xy) - origin) / res - 0.5  # noqa: E731  (x, y) -> continuous (col, row)
-        pvp = to_index(self.drift.pvp_xy)[::-1]
-        pred = to_index(np.asarray(self.drift.pvp_xy) + self.drift.offset_xy)[::-1]
+        pvp = self.truth.world_to_float_cell(self.drift.pvp_xy)
+        pred = self.truth.world_to_float_cell(np.asarray(self.drift.pvp_xy) + self.drift.offset_xy)
         c, s = math.cos(self.drift.rotation_rad), math.sin(self.drift.rotation_rad)
         # Inverse rotation in (row, col) = (y, x) order, mapping prior cells back to true cells.
         inverse = np.array([[c, -s], [s, c]])

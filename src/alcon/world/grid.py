@@ -5,7 +5,8 @@ Frame convention [ours]: arrays are indexed ``[row, col]`` with **row 0 at the m
 and ``col = floor((x - origin_x) / resolution_m)``. Image files (row 0 = max y) are flipped
 only at the file boundary, in :mod:`alcon.world.map_io`. Cell indices are ``(row, col)``
 pairs; world points are ``(x, y)`` pairs in metres. ``world_to_cell`` and ``cell_to_world``
-are the only conversions between them (SPEC §2).
+are the only conversions between them (SPEC §2); ``world_to_float_cell`` is the continuous form
+of ``world_to_cell`` (cell centres at integers), which ``cell_to_world`` inverts.
 """
 
 from __future__ import annotations
@@ -41,8 +42,15 @@ class GridFrame:
         row = np.floor((xy[..., 1] - self.origin_xy[1]) / self.resolution_m)
         return np.stack([row, col], axis=-1).astype(np.int64)
 
+    def world_to_float_cell(self, world_xy: ArrayLike) -> NDArray[np.float64]:
+        """Continuous ``(row, col)`` of each world point, cell centres at integers; shape ``(..., 2)``."""
+        xy = np.asarray(world_xy, dtype=float)
+        col = (xy[..., 0] - self.origin_xy[0]) / self.resolution_m - 0.5
+        row = (xy[..., 1] - self.origin_xy[1]) / self.resolution_m - 0.5
+        return np.stack([row, col], axis=-1)
+
     def cell_to_world(self, cell: ArrayLike) -> NDArray[np.float64]:
-        """World ``(x, y)`` of each cell centre ``(row, col)``; shape ``(..., 2)``."""
+        """World ``(x, y)`` of each cell centre ``(row, col)`` (integer or continuous); shape ``(..., 2)``."""
         rc = np.asarray(cell, dtype=float)
         x = self.origin_xy[0] + (rc[..., 1] + 0.5) * self.resolution_m
         y = self.origin_xy[1] + (rc[..., 0] + 0.5) * self.resolution_m
@@ -98,6 +106,9 @@ class Grid:
 
     def cell_to_world(self, cell: ArrayLike) -> NDArray[np.float64]:
         return self.frame.cell_to_world(cell)
+
+    def world_to_float_cell(self, world_xy: ArrayLike) -> NDArray[np.float64]:
+        return self.frame.world_to_float_cell(world_xy)
 
     @property
     def free(self) -> NDArray[np.bool_]:

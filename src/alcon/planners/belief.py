@@ -31,25 +31,24 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from numpy.typing import NDArray
 from scipy import ndimage, signal
 from scipy.spatial import cKDTree
 
-from alcon.planning.base import Planner
-from alcon.learning.planners import window_with_disks
+from alcon.planners.base import NOTHING, BeliefView, Choice, Planner
+from alcon.planners.learned import window_with_disks
 from alcon.planning.decision import Decision, Subgoal
 from alcon.semantics.score_map import draw_disk
-from alcon.sim.episodes import EpisodeSpec
 from alcon.sim.observation import Observation
 from alcon.sim.sensor import FovConfig
 from alcon.world.grid import FREE, UNKNOWN
 from alcon.world.traversability import EIGHT_CONNECTED, ROBOT_RADIUS_M, clearance_m
 
-ScoreFn = Callable[[Decision], NDArray[np.uint8]]
-"""Returns the TFP score map over the whole internal grid."""
+ScoreFn = Callable[[Observation], NDArray[np.uint8]]
+"""Returns the TFP score map over the whole internal grid (drawing the episode's score noise)."""
 
 
 @dataclass(frozen=True)
@@ -123,9 +122,9 @@ class BeliefPlanner(Planner):
         self.score_fn = score_fn
         self.config = config
 
-    def reset(self, obs: Observation, rng: np.random.Generator, truth: EpisodeSpec | None = None) -> None:
-        super().reset(obs, rng, None)
-        self.fallback.reset(obs, rng, None)
+    def reset(self, obs: Observation, rng: np.random.Generator) -> None:
+        super().reset(obs, rng)
+        self.fallback.reset(obs, rng)
         self.prior_failed = False
         self._initial_mass: float | None = None
         self._goal: tuple[int, int] | None = None
@@ -133,6 +132,7 @@ class BeliefPlanner(Planner):
         self._mass_before_visit = 0.0
         self._tried = np.zeros((0, 2), dtype=np.int64)
         self.belief: NDArray[np.float64] | None = None
+        """The belief window of the last decision (see :meth:`update_belief`)."""
         self.target_belief: NDArray[np.float64] | None = None
         self.belief_offset = np.zeros(2, dtype=np.int64)
 
@@ -198,7 +198,7 @@ class BeliefPlanner(Planner):
         weight *= np.where(known_free, 1.0 - c.seen_discount * (1.0 - np.clip(share, 0.0, 1.0)), 1.0)
         self.evidence_mass = float(weight.sum())
         if self.score_fn is not None:
-            scores = self.score_fn(decision)[window]
+            scores = self.score_fn(obs)[window]
             if scores.any():
                 # Scores are a few points: max-composite one disk per point instead of a
                 # full-window maximum filter.
@@ -211,14 +211,21 @@ class BeliefPlanner(Planner):
         self.belief, self.belief_offset = weight, lo
         return weight
 
-    def choose(self, decision: Decision) -> Subgoal | None:
+    def score_map(self, obs: Observation) -> NDArray[np.uint8] | None:
+        return self.fallback.score_map(obs)
+
+    def _recovery(self, decision: Decision) -> Choice:
+        choice = self.fallback.choose(decision)
+        return choice if choice.subgoal is None else replace(choice, reason="recovery")
+
+    def choose(self, decision: Decision) -> Choice:
         if self.prior_failed:
-            return self.fallback.choose(decision)
+            return self._recovery(decision)
         c = self.config
         self.update_belief(decision)
         if self._initial_mass and self.evidence_mass < c.failure_mass * self._initial_mass:
             self.prior_failed = True
-            return self.fallback.choose(decision)
+            return self._recovery(decision)
         if self._inspecting and self._goal is not None and np.abs(np.subtract(decision.obs.cell, self._goal)).max() <= 2:
             # A visit that resolved next to nothing (a wall between) is not set again.
             if self.evidence_mass > (1.0 - c.visit_progress) * self._mass_before_visit:
@@ -227,7 +234,7 @@ class BeliefPlanner(Planner):
         visit_cells, visit_m = self._visit_candidates(decision)
         goals = np.concatenate([frontier_cells, visit_cells])
         if not len(goals):
-            return None
+            return NOTHING
         assert self.target_belief is not None
         rows, cols = np.nonzero(self.target_belief)
         gain, look_rad = best_views(
@@ -243,11 +250,12 @@ class BeliefPlanner(Planner):
         self._goal = (int(goals[best, 0]), int(goals[best, 1]))
         self._inspecting = best >= len(frontier_cells)
         self._mass_before_visit = self.evidence_mass
+        view = BeliefView(self.belief, (int(self.belief_offset[0]), int(self.belief_offset[1])))
         if not self._inspecting:
-            return Subgoal(self._goal)
+            return Choice(Subgoal(self._goal), "belief", belief=view)
         x, y = decision.obs.internal.cell_to_world(goals[best])
         heading = look_rad[best - len(frontier_cells)]
-        return Subgoal(self._goal, (float(x + math.cos(heading)), float(y + math.sin(heading))))
+        return Choice(Subgoal(self._goal, (float(x + math.cos(heading)), float(y + math.sin(heading)))), "belief", belief=view)
 
     def _hypotheses(self, res: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """The belief summed into blocks of ``block_m``: block centres (full-grid cells) and masses."""

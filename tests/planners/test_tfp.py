@@ -7,12 +7,12 @@ import math
 import numpy as np
 import pytest
 
-from alcon.planning.base import Planner
+from alcon.planners.base import Planner
 from alcon.planning.decision import Decision
 from alcon.semantics import embeddings
 from alcon.semantics.embeddings import Similarity, TableSimilarity
 from alcon.semantics.score_map import on_score_map
-from alcon.semantics.tfp import TfpConfig, TrainingFreePlanner, vocabulary
+from alcon.planners.tfp import TfpConfig, TrainingFreePlanner, vocabulary
 from alcon.sim.detection import Detection
 from alcon.sim.observation import Observation
 from alcon.sim.prior import Drift, Prior

@@ -16,23 +16,20 @@ A frame shows, on the map frame (x right, y up):
 Drawing is numpy plus Pillow (a core dependency): the map layers are rasterised at one pixel per
 cell and scaled, the markers are drawn at sub-pixel positions with ``ImageDraw``. The same
 :class:`EpisodeCanvas` draws the frames of ``alcon render`` and the ``rgb_array`` frames of the
-Gymnasium env (:mod:`alcon.eval.env`). GIF and PNG files are encoded by Pillow and written
+Gymnasium env (:mod:`alcon.envs.ldalc`). GIF and PNG files are encoded by Pillow and written
 atomically (temporary file, then rename).
 
 :func:`render_episode` runs the episode through :func:`alcon.eval.runner.run_episode`, whose trace
-callback is called with ``(sim, decision, subgoal)`` before each decision is executed and once at the
-end with ``subgoal`` None, so a GIF has one frame per decision plus the final frame. Each frame is a
+callback sees each :class:`~alcon.planners.episode.Step` before the decision is executed and once
+more at the end, so a GIF has one frame per decision plus the final frame. Each frame is a
 :class:`FrameState` snapshot: the known window of the internal map is copied, not the full grid.
 """
 
 from __future__ import annotations
 
-import copy
-import inspect
 import io
 import math
-from collections.abc import Callable, Iterator, Sequence
-from contextlib import contextmanager
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -44,6 +41,7 @@ from scipy import ndimage
 
 from alcon._io import atomic_write_bytes
 from alcon.errors import AlconError
+from alcon.planners.episode import Step
 from alcon.planning.decision import Decision, Subgoal
 from alcon.sim.episodes import EpisodeSpec
 from alcon.sim.prior import Prior
@@ -244,12 +242,7 @@ class EpisodeCanvas:
 
     def world_px(self, xy: Any) -> NDArray[np.float64]:
         """Pixel (u, v) of world points ``(..., 2)`` (metres) in the map area."""
-        p = np.asarray(xy, dtype=np.float64)
-        frame = self.scene.grid.frame
-        _, r1, c0, _ = self.crop
-        col = (p[..., 0] - frame.origin_xy[0]) / frame.resolution_m
-        row = (p[..., 1] - frame.origin_xy[1]) / frame.resolution_m
-        return np.stack([(col - c0) * self.scale, (r1 - row) * self.scale], axis=-1)
+        return self.cell_px(self.scene.grid.world_to_float_cell(xy))
 
     def metres_px(self, metres: float) -> float:
         return metres / self.scene.grid.resolution_m * self.scale
@@ -414,89 +407,6 @@ def write_frames(path: str | Path, frames: Sequence[NDArray[np.uint8]]) -> Path:
 # Episodes
 
 
-def _isolated(owner: Any) -> Any:
-    """A shallow copy of ``owner`` whose random streams are private copies.
-
-    Computing a score map may draw from the planner's streams (per-detection score noise is drawn
-    on first sight); drawing from copies leaves the episode exactly as the benchmark runs it.
-    """
-    clone = copy.copy(owner)
-    for name, value in list(vars(clone).items()):
-        if isinstance(value, np.random.Generator) or isinstance(getattr(value, "rng", None), np.random.Generator):
-            setattr(clone, name, copy.deepcopy(value))
-    return clone
-
-
-def _call_score_map(method: Any, decision: Decision) -> Any:
-    """Call ``score_map`` with the observation or the decision, whichever its parameter names."""
-    try:
-        params = list(inspect.signature(method).parameters)
-    except (TypeError, ValueError):
-        params = []
-    wants_obs = bool(params) and params[0] in ("obs", "observation")
-    return method(decision.obs if wants_obs else decision)
-
-
-def _score_of(planner: Any, decision: Decision, shape: tuple[int, int]) -> NDArray[np.uint8] | None:
-    """The planner's score map in full-grid shape, if it has one.
-
-    Looked up as ``planner.score_map``, else ``planner.tfp.score_map`` (the semantic planners built
-    on TFP). It may be an array (full grid, or the decision's window), an object with ``.cells``,
-    or a method taking the observation (or the decision) and returning either; a method is called
-    on a copy of its owner with private random streams (see :func:`_isolated`). Anything else: no
-    overlay.
-    """
-    owner = planner
-    if getattr(owner, "score_map", None) is None:
-        owner = getattr(planner, "tfp", None)
-    attr = getattr(owner, "score_map", None) if owner is not None else None
-    if attr is None:
-        return None
-    if callable(attr):
-        value = _call_score_map(getattr(_isolated(owner), "score_map"), decision)
-    else:
-        value = attr
-    value = getattr(value, "cells", value)
-    if value is None:
-        return None
-    arr = np.asarray(value)
-    if arr.ndim != 2:
-        return None
-    arr = np.clip(arr, 0, 255).astype(np.uint8)
-    if arr.shape == shape:
-        return arr
-    if arr.shape == decision.cells.shape:
-        out = np.zeros(shape, np.uint8)
-        r0, c0 = (int(v) for v in decision.offset)
-        out[r0 : r0 + arr.shape[0], c0 : c0 + arr.shape[1]] = arr
-        return out
-    return None
-
-
-@contextmanager
-def _capture_planners() -> Iterator[list[Any]]:
-    """The planner instances that :func:`alcon.eval.runner.run_episode` makes, while inside.
-
-    ``run_episode`` builds its planner itself and its trace does not receive it; wrapping the
-    runner's ``make_planner`` is how the score-map overlay reaches the planner (single-threaded use).
-    """
-    from alcon.eval import runner
-
-    made: list[Any] = []
-    original = runner.make_planner
-
-    def make(name: str) -> Any:
-        planner = original(name)
-        made.append(planner)
-        return planner
-
-    runner.make_planner = make
-    try:
-        yield made
-    finally:
-        runner.make_planner = original
-
-
 @dataclass(frozen=True)
 class RenderResult:
     """What :func:`render_episode` did."""
@@ -510,22 +420,20 @@ class RenderResult:
 
 
 def record_episode(config: Any, spec: EpisodeSpec, planner: str) -> tuple[list[FrameState], dict[str, object]]:
-    """Run one episode and keep a :class:`FrameState` per decision plus the final state."""
+    """Run one episode and keep a :class:`FrameState` per decision plus the final state.
+
+    The overlay is the planner's declared :meth:`~alcon.planners.base.Planner.score_map`, which
+    leaves its random streams alone, so the episode is exactly the benchmark's.
+    """
     from alcon.eval.runner import run_episode
 
     states: list[FrameState] = []
-    with _capture_planners() as made:
 
-        def trace(sim: Any, decision: Decision, subgoal: Subgoal | None) -> None:
-            score = None
-            if made:
-                try:
-                    score = _score_of(made[-1], decision, sim.internal.grid.shape)
-                except Exception:  # an overlay must never break the episode
-                    score = None
-            states.append(snapshot(sim, decision, subgoal, score, final=subgoal is None))
+    def trace(step: Step) -> None:
+        score = None if step.planner is None else step.planner.score_map(step.decision.obs)
+        states.append(snapshot(step.sim, step.decision, step.choice.subgoal if step.choice else None, score, final=step.final))
 
-        row = run_episode(config, spec, planner, trace=trace)
+    row = run_episode(config, spec, planner, trace=trace)
     return states, row
 
 

@@ -19,7 +19,7 @@ import pytest
 
 from alcon.planning.decision import Decision, Subgoal
 from alcon.planning.frontiers import FrontierCluster
-from alcon.planning.geometric import NearestFrontier, NearestFrontierConfig, Oracle, RandomFrontier
+from alcon.planners.geometric import NearestFrontier, NearestFrontierConfig, Oracle, RandomFrontier
 from alcon.sim.detection import Detection
 from alcon.sim.episodes import EpisodeSpec, TargetSpec
 from alcon.sim.observation import Observation

@@ -42,14 +42,14 @@ def rollout(env, seed, policy):
 def test_every_id_is_registered_and_registration_is_idempotent():
     for env_id in alcon_env.ENV_IDS:
         assert env_id in gym.registry
-        assert gym.registry[env_id].entry_point == "alcon.eval.env:LdAlcEnv"
+        assert gym.registry[env_id].entry_point == "alcon.envs.ldalc:LdAlcEnv"
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # "Overriding environment" would be a warning
         alcon_env.register_envs()
 
 
 def test_module_colon_id_form_imports_and_makes():
-    env = gym.make("alcon.eval.env:alcon/LDALC-v0", workspaces=HOMES, score_map="none")
+    env = gym.make("alcon.envs.ldalc:alcon/LDALC-v0", workspaces=HOMES, score_map="none")
     assert isinstance(env.unwrapped, alcon_env.LdAlcEnv)
 
 

@@ -19,20 +19,22 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from alcon.learning.fusion import FusionConfig, fuse
 from alcon.learning.weights import SubgoalRegressor
-from alcon.planning.base import Planner
+from alcon.planners.base import NOTHING, Choice, Planner
+from alcon.planners.tfp import TrainingFreePlanner
 from alcon.planning.decision import Decision, Subgoal
 from alcon.semantics.score_map import draw_disk, on_score_map
-from alcon.semantics.tfp import TrainingFreePlanner
-from alcon.sim.episodes import EpisodeSpec
 from alcon.sim.observation import Observation
 from alcon.world.grid import UNKNOWN
 
 ALC_DISK_RADIUS_M: float = 2.0
 """Radius of the ALC score map's disk (paper)."""
+
+Points = dict[str, tuple[float, float]]
+"""Named points of a choice, in metres (see :attr:`Choice.points_xy`)."""
 
 
 @dataclass(frozen=True)
@@ -58,6 +60,15 @@ def window_with_disks(decision: Decision, radii_m: list[float]) -> tuple[NDArray
     return np.maximum(lo, 0), np.minimum(hi, obs.internal.shape)
 
 
+def alc_disk_map(shape: tuple[int, int], offset: ArrayLike, centres_rc: ArrayLike, resolution_m: float) -> NDArray[np.uint8]:
+    """The ALC score map over a window of ``shape`` at full-grid ``offset``: a 255 disk of radius
+    2 m at each continuous full-grid cell of ``centres_rc``."""
+    out = np.zeros(shape, dtype=np.uint8)
+    for centre in np.asarray(centres_rc, dtype=np.float64).reshape(-1, 2):
+        draw_disk(out, centre - np.asarray(offset), ALC_DISK_RADIUS_M / resolution_m, 255)
+    return out
+
+
 @dataclass
 class Canvas:
     """A window of the internal map in which score maps are drawn."""
@@ -80,25 +91,6 @@ class Canvas:
         h, w = self.mapped.shape
         return full_map[self.offset[0] : self.offset[0] + h, self.offset[1] : self.offset[1] + w]
 
-    def disk_map(self, decision: Decision, centres_xy: list[tuple[float, float]], value: int = 255) -> NDArray[np.uint8]:
-        """The ALC score map: a disk of ``value`` and radius 2 m at each centre."""
-        out = np.zeros(self.mapped.shape, dtype=np.uint8)
-        for xy in centres_xy:
-            centre = world_to_float_cell(decision, xy)
-            assert centre is not None
-            draw_disk(out, centre - self.offset, ALC_DISK_RADIUS_M / self.resolution_m, value)
-        return out
-
-
-def world_to_float_cell(decision: Decision, world_xy: tuple[float, float] | None) -> NDArray[np.float64] | None:
-    """Continuous ``(row, col)`` of a world point (cell centres at integers)."""
-    if world_xy is None:
-        return None
-    frame = decision.obs.internal.frame
-    col = (world_xy[0] - frame.origin_xy[0]) / frame.resolution_m - 0.5
-    row = (world_xy[1] - frame.origin_xy[1]) / frame.resolution_m - 0.5
-    return np.array([row, col])
-
 
 def in_map(decision: Decision, cell_rc: NDArray[np.float64] | None) -> bool:
     if cell_rc is None or not np.all(np.isfinite(cell_rc)):
@@ -115,7 +107,18 @@ def snap_to_frontier(decision: Decision, cell_rc: NDArray[np.float64]) -> Subgoa
         return None
     all_cells = np.concatenate(cells)
     k = int(np.argmin(((all_cells - np.asarray(cell_rc)) ** 2).sum(axis=1)))
-    return Subgoal((int(all_cells[k, 0]), int(all_cells[k, 1])))
+    return Subgoal.at(all_cells[k])
+
+
+def _xy(decision: Decision, cell_rc: NDArray[np.float64]) -> tuple[float, float]:
+    x, y = decision.obs.internal.cell_to_world(cell_rc)
+    return float(x), float(y)
+
+
+def snapped_choice(decision: Decision, p: NDArray[np.float64] | None, points: Points) -> Choice:
+    """The frontier cell nearest ``p`` (full-grid float cell), with the points behind it."""
+    goal = None if p is None else snap_to_frontier(decision, p)
+    return NOTHING if goal is None else Choice(goal, "frontier", points)
 
 
 class LearnedOn(Planner):
@@ -128,34 +131,38 @@ class LearnedOn(Planner):
         self.tfp = tfp if tfp is not None else TrainingFreePlanner()
         self.model = model if model is not None else SubgoalRegressor("on")
         self.monitor = monitor
-        self.last_point: NDArray[np.float64] | None = None
 
-    def reset(self, obs: Observation, rng: np.random.Generator, truth: EpisodeSpec | None = None) -> None:
-        super().reset(obs, rng, None)
-        self.tfp.reset(obs, rng, None)
+    def reset(self, obs: Observation, rng: np.random.Generator) -> None:
+        super().reset(obs, rng)
+        self.tfp.reset(obs, rng)
 
-    def point(self, decision: Decision) -> NDArray[np.float64] | None:
-        """p (full-grid float cell) before snapping, or None when TFP has no frontier."""
-        if self.tfp.choose(decision) is None:
-            return None
-        pm = world_to_float_cell(decision, self.tfp.last_pm_xy)
+    def score_map(self, obs: Observation) -> NDArray[np.uint8]:
+        return self.tfp.score_map(obs)
+
+    def point(self, decision: Decision) -> tuple[NDArray[np.float64] | None, Points]:
+        """p_ON (full-grid float cell) before snapping, or None when TFP has no frontier; with
+        the points behind it (``p_M``, ``p_I``, ``p_ON``)."""
+        tfp = self.tfp.choose(decision)
+        if "p_M" not in tfp.points_xy:
+            return None, {}
+        pm = decision.obs.internal.world_to_float_cell(tfp.points_xy["p_M"])
+        points: Points = {"p_M": tfp.points_xy["p_M"]}
+        p = pm
         canvas = Canvas.for_decision(decision)
-        tfp_scores = canvas.crop(self.tfp.score_map(decision.obs))
-        if not tfp_scores.any():
-            return pm  # no semantic evidence: f_ON would see an empty map
-        scores = on_score_map(tfp_scores, decision.resolution_m)
-        pi = np.asarray(self.model.predict_cell(scores, canvas.mapped, decision.resolution_m)) + canvas.offset
-        if not in_map(decision, pi):
-            return pm
-        gap_m = float(np.hypot(*(pm - pi))) * decision.resolution_m
-        if gap_m > self.monitor.gate_m:
-            return self.monitor.tfp_share * pm + (1 - self.monitor.tfp_share) * pi
-        return pm
+        tfp_scores = canvas.crop(self.tfp.scores(decision.obs))
+        if tfp_scores.any():  # else f_ON would see an empty map
+            scores = on_score_map(tfp_scores, decision.resolution_m)
+            pi = np.asarray(self.model.predict_cell(scores, canvas.mapped, decision.resolution_m)) + canvas.offset
+            if in_map(decision, pi):
+                points["p_I"] = _xy(decision, pi)
+                gap_m = float(np.hypot(*(pm - pi))) * decision.resolution_m
+                if gap_m > self.monitor.gate_m:
+                    p = self.monitor.tfp_share * pm + (1 - self.monitor.tfp_share) * pi
+        points["p_ON"] = _xy(decision, p)
+        return p, points
 
-    def choose(self, decision: Decision) -> Subgoal | None:
-        p = self.point(decision)
-        self.last_point = p
-        return None if p is None else snap_to_frontier(decision, p)
+    def choose(self, decision: Decision) -> Choice:
+        return snapped_choice(decision, *self.point(decision))
 
 
 class LearnedAlc(Planner):
@@ -166,8 +173,13 @@ class LearnedAlc(Planner):
     def __init__(self, model: SubgoalRegressor | None = None):
         self.model = model if model is not None else SubgoalRegressor("alc")
 
-    def point(self, decision: Decision) -> NDArray[np.float64] | None:
-        """f_ALC's point for the nearest candidate PVP.
+    def score_map(self, obs: Observation) -> NDArray[np.uint8]:
+        """One 255 disk of radius 2 m per predicted PVP, over the whole internal grid."""
+        centres = obs.internal.world_to_float_cell(np.asarray(obs.prior.predictions_xy, dtype=float))
+        return alc_disk_map(obs.internal.shape, (0, 0), centres, obs.internal.resolution_m)
+
+    def point(self, decision: Decision) -> tuple[NDArray[np.float64] | None, Points]:
+        """f_ALC's point for the nearest candidate PVP, with it as ``p_ALC``.
 
         [ours] With several candidates, f_ALC runs once per candidate's disk: on one map with
         two equal disks a coordinate regressor answers their midpoint, which is neither.
@@ -176,42 +188,44 @@ class LearnedAlc(Planner):
         robot = np.asarray(decision.obs.cell, dtype=float)
         best: NDArray[np.float64] | None = None
         for xy in decision.obs.prior.predictions_xy:
-            scores = canvas.disk_map(decision, [xy])
+            centre = decision.obs.internal.world_to_float_cell(xy)
+            scores = alc_disk_map(canvas.mapped.shape, canvas.offset, centre, canvas.resolution_m)
             if not scores.any():
                 continue  # the disk lies outside the map: f_ALC would see an empty input
             p = np.asarray(self.model.predict_cell(scores, canvas.mapped, decision.resolution_m)) + canvas.offset
             if in_map(decision, p) and (best is None or np.hypot(*(p - robot)) < np.hypot(*(best - robot))):
                 best = p
-        return best
+        return best, ({} if best is None else {"p_ALC": _xy(decision, best)})
 
-    def choose(self, decision: Decision) -> Subgoal | None:
-        p = self.point(decision)
-        if p is None:
-            return None
-        return snap_to_frontier(decision, p)
+    def choose(self, decision: Decision) -> Choice:
+        return snapped_choice(decision, *self.point(decision))
 
 
 class Alcon(Planner):
     """``alcon``: the K-weighted fusion of ``on`` and ``alc`` (paper §Integrating, SPEC §11)."""
 
-    name = "alcon"
-
-    def __init__(self, on: LearnedOn | None = None, alc: LearnedAlc | None = None, fusion: FusionConfig = FusionConfig()):
+    def __init__(self, on: LearnedOn | None = None, alc: LearnedAlc | None = None, fusion: FusionConfig = FusionConfig(),
+                 name: str = "alcon"):
         self.on = on if on is not None else LearnedOn()
         self.alc = alc if alc is not None else LearnedAlc()
         self.fusion = fusion
+        self.name = name
 
-    def reset(self, obs: Observation, rng: np.random.Generator, truth: EpisodeSpec | None = None) -> None:
-        super().reset(obs, rng, None)
-        self.on.reset(obs, rng, None)
-        self.alc.reset(obs, rng, None)
+    def reset(self, obs: Observation, rng: np.random.Generator) -> None:
+        super().reset(obs, rng)
+        self.on.reset(obs, rng)
+        self.alc.reset(obs, rng)
         k_m = min(obs.prior.k_m)
         self.w_alc = float(self.fusion.w_alc(k_m, self.on.model.sigma_m, self.alc.model.sigma_m))
 
-    def choose(self, decision: Decision) -> Subgoal | None:
-        p_on = self.on.point(decision)
-        p_alc = self.alc.point(decision)
+    def score_map(self, obs: Observation) -> NDArray[np.uint8]:
+        return self.on.score_map(obs)
+
+    def choose(self, decision: Decision) -> Choice:
+        p_on, on_points = self.on.point(decision)
+        p_alc, alc_points = self.alc.point(decision)
         p = fuse(p_on, p_alc, self.w_alc, in_map(decision, p_on), in_map(decision, p_alc))
-        if p is None:
-            return None
-        return snap_to_frontier(decision, p)
+        points = {**on_points, **alc_points}
+        if p is not None:
+            points["p"] = _xy(decision, p)
+        return snapped_choice(decision, p, points)

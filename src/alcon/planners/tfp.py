@@ -12,11 +12,11 @@ For each reachable frontier cluster f of the decision:
 - Each is normalised to sum to 1 over the clusters and ``u = w_geo·u_geo + (1 − w_geo)·u_sem``,
   ``w_geo = 0.1``. With no semantic evidence yet (no cue, or all s = 0), ``u = u_geo``.
 - The argmax cluster (first on ties) is chosen; the subgoal is its goal cell (its reachable cell
-  nearest the centroid) and p_M, :attr:`TrainingFreePlanner.last_pm_xy`, is its centroid in metres,
-  for the ON monitor (SPEC §9).
+  nearest the centroid) and p_M, ``Choice.points_xy["p_M"]``, is its centroid in metres, for the ON
+  monitor (SPEC §9).
 
 A detected instance of a target label is approached directly before any of this (the
-:class:`~alcon.planning.base.Planner` behaviour); :attr:`last_pm_xy` is then None.
+:class:`~alcon.planners.base.Planner` behaviour).
 
 **[ours] Vocabulary warm-up.** On the first reset, the planner embeds the detector's label space
 (the packaged object table's labels and the room types of the shared maps) in one batch, so the
@@ -26,6 +26,7 @@ cache already holds them. A label outside that vocabulary is embedded when first
 
 from __future__ import annotations
 
+import copy
 import zlib
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -34,12 +35,11 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from alcon.planning.base import Planner
+from alcon.planners.base import NOTHING, Choice, Planner
 from alcon.planning.decision import Decision, Subgoal
 from alcon.planning.frontiers import FrontierCluster
 from alcon.semantics.score_map import SIM_NOISE_SIGMA, ScoreNoise, cue_similarities, tfp_score_map
 from alcon.sim.detection import Detection
-from alcon.sim.episodes import EpisodeSpec
 from alcon.sim.observation import Observation
 
 
@@ -119,10 +119,6 @@ class TrainingFreePlanner(Planner):
         self._similarity = similarity
         self._warmed = False
         self.noise = ScoreNoise(None, 0.0)
-        self.last_pm_xy: tuple[float, float] | None = None
-        """p_M of the last decision: the chosen cluster's centroid (m); None when no frontier was chosen."""
-        self.last_utilities: TfpUtilities | None = None
-        """The utilities behind the last frontier choice."""
 
     @property
     def similarity(self) -> Any:
@@ -133,16 +129,14 @@ class TrainingFreePlanner(Planner):
             self._similarity = default_similarity()
         return self._similarity
 
-    def reset(self, obs: Observation, rng: np.random.Generator, truth: EpisodeSpec | None = None) -> None:
-        super().reset(obs, rng, None)  # truth is the oracle's alone
+    def reset(self, obs: Observation, rng: np.random.Generator) -> None:
+        super().reset(obs, rng)
         # A child stream: the noise never moves ``rng``, which the runner's phase-1 RF shares.
         try:
             noise_rng = rng.spawn(1)[0]
         except (AttributeError, TypeError, ValueError):  # a generator without a seed sequence
             noise_rng = np.random.default_rng(zlib.crc32(repr(rng.bit_generator.state).encode()))
         self.noise = ScoreNoise(noise_rng, self.config.sim_noise_sigma)
-        self.last_pm_xy = None
-        self.last_utilities = None
         sim = self.similarity
         if not self._warmed and hasattr(sim, "warm"):
             sim.warm([*vocabulary(), *obs.target_labels])
@@ -161,9 +155,14 @@ class TrainingFreePlanner(Planner):
         cues = self.cues(obs) if cues is None else cues
         return cue_similarities(cues, obs.target_labels, self.similarity, self.noise)
 
-    def score_map(self, obs: Observation) -> NDArray[np.uint8]:
-        """The TFP score map (SPEC §8) of ``obs``, in the internal map's frame, with this episode's noise."""
+    def scores(self, obs: Observation) -> NDArray[np.uint8]:
+        """The TFP score map (SPEC §8) of ``obs``, in the internal map's frame, with this episode's
+        noise; draws the noise of detections seen for the first time (planning uses this)."""
         return tfp_score_map(obs.internal.frame, self.cues(obs), obs.target_labels, self.similarity, self.noise)
+
+    def score_map(self, obs: Observation) -> NDArray[np.uint8]:
+        """:meth:`scores` on a copy of the noise: the episode's own draws are left as they are."""
+        return tfp_score_map(obs.internal.frame, self.cues(obs), obs.target_labels, self.similarity, copy.deepcopy(self.noise))
 
     # ------------------------------------------------------------------ utilities
 
@@ -195,21 +194,10 @@ class TrainingFreePlanner(Planner):
 
     # ------------------------------------------------------------------ planning
 
-    def plan(self, decision: Decision) -> Subgoal | None:
-        self.last_pm_xy = None
-        self.last_utilities = None
-        return super().plan(decision)
-
-    def choose(self, decision: Decision) -> Subgoal | None:
-        self.last_pm_xy = None  # also when called directly, as the ON monitor does
-        self.last_utilities = None
+    def choose(self, decision: Decision) -> Choice:
         util = self.utilities(decision)
         if util is None:
-            return None
+            return NOTHING
         k = util.best
-        self.last_utilities = util
-        self.last_pm_xy = (float(util.centroids_xy[k, 0]), float(util.centroids_xy[k, 1]))
-        goal = util.clusters[k].goal
-        return Subgoal((int(goal[0]), int(goal[1])))
-
-
+        p_m = (float(util.centroids_xy[k, 0]), float(util.centroids_xy[k, 1]))
+        return Choice(Subgoal.at(util.clusters[k].goal), "frontier", {"p_M": p_m}, util)

@@ -6,14 +6,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from alcon.planning.base import Planner
+from alcon.planners.base import NOTHING, Choice, Planner
 from alcon.planning.decision import Decision, Subgoal
 from alcon.sim.episodes import EpisodeSpec
-from alcon.sim.observation import Observation
-
-
-def _subgoal(cell: np.ndarray) -> Subgoal:
-    return Subgoal((int(cell[0]), int(cell[1])))
 
 
 class RandomFrontier(Planner):
@@ -22,11 +17,11 @@ class RandomFrontier(Planner):
     name = "rf"
     goes_to_detected_targets = False
 
-    def choose(self, decision: Decision) -> Subgoal | None:
+    def choose(self, decision: Decision) -> Choice:
         frontiers = decision.frontiers
         if not frontiers:
-            return None
-        return _subgoal(frontiers[int(self.rng.integers(len(frontiers)))].goal)
+            return NOTHING
+        return Choice(Subgoal.at(frontiers[int(self.rng.integers(len(frontiers)))].goal))
 
 
 @dataclass(frozen=True)
@@ -47,28 +42,25 @@ class NearestFrontier(Planner):
     def __init__(self, config: NearestFrontierConfig = NearestFrontierConfig()):
         self.config = config
 
-    def choose(self, decision: Decision) -> Subgoal | None:
+    def choose(self, decision: Decision) -> Choice:
         frontiers = decision.frontiers
         if not frontiers:
-            return None
+            return NOTHING
         c = self.config
         cost = [c.potential_scale * f.distance_m - c.gain_scale * f.size_m for f in frontiers]
-        return _subgoal(frontiers[int(np.argmin(cost))].goal)
+        return Choice(Subgoal.at(frontiers[int(np.argmin(cost))].goal))
 
 
 class Oracle(Planner):
     """[ours] Told the true PVP (K = 0): goes there once reachable, else explores toward it.
 
     The frontier cost is the geodesic distance to the frontier plus the straight-line distance
-    from the frontier to the nearest true PVP.
+    from the frontier to the nearest true PVP. The truth is given when the oracle is built.
     """
 
     name = "oracle"
 
-    def reset(self, obs: Observation, rng: np.random.Generator, truth: EpisodeSpec | None = None) -> None:
-        super().reset(obs, rng, truth)
-        if truth is None:
-            raise ValueError("the oracle needs the episode's truth")
+    def __init__(self, truth: EpisodeSpec):
         self._pvps = np.array([t.pvp_cell for t in truth.targets], dtype=np.int64)
         # Face the point of the landmark's box nearest the PVP: a 40 degree view centred there sees it.
         self._target_xy = []
@@ -77,17 +69,17 @@ class Oracle(Planner):
             px, py = t.pvp_xy
             self._target_xy.append((min(max(px, cx - sx / 2), cx + sx / 2), min(max(py, cy - sy / 2), cy + sy / 2)))
 
-    def choose(self, decision: Decision) -> Subgoal | None:
+    def choose(self, decision: Decision) -> Choice:
         dist = decision.distance_m(self._pvps)
         if np.isfinite(dist).any():
             k = int(np.argmin(dist))
-            return Subgoal((int(self._pvps[k, 0]), int(self._pvps[k, 1])), self._target_xy[k])
+            return Choice(Subgoal.at(self._pvps[k], self._target_xy[k]), "approach target")
         frontiers = decision.frontiers
         if not frontiers:
-            return None
+            return NOTHING
         res = decision.resolution_m
         cost = []
         for f in frontiers:
             straight = np.sqrt(((self._pvps - f.goal) ** 2).sum(axis=1)).min() * res
             cost.append(f.distance_m + straight)
-        return _subgoal(frontiers[int(np.argmin(cost))].goal)
+        return Choice(Subgoal.at(frontiers[int(np.argmin(cost))].goal))

@@ -3,10 +3,10 @@
 Importing this module registers three ids (it calls :func:`register_envs`)::
 
     import gymnasium as gym
-    import alcon.eval.env  # noqa: F401  (or: gym.register_envs(alcon.eval.env))
+    import alcon.envs.ldalc  # noqa: F401  (or: gym.register_envs(alcon.envs.ldalc))
 
     env = gym.make("alcon/LDALC-v0")
-    env = gym.make("alcon.eval.env:alcon/LDALC-v0")  # the same, without the import
+    env = gym.make("alcon.envs.ldalc:alcon/LDALC-v0")  # the same, without the import
 
 Gymnasium >= 1.0 dropped the ``gymnasium.envs`` entry-point plugin system, so an id is known only
 after the module that registers it has been imported; the ``"module:id"`` form of ``make`` does the
@@ -34,7 +34,7 @@ from numpy.typing import NDArray
 from alcon._extras import require
 from alcon.errors import AlconError
 from alcon.planning.decision import Decision
-from alcon.planning.geometric import RandomFrontier
+from alcon.planners.geometric import RandomFrontier
 from alcon.sim.episodes import EpisodeConfig, EpisodeSpec, sample_episode
 from alcon.sim.observation import Observation
 from alcon.sim.scene import Scene
@@ -211,7 +211,7 @@ class LdAlcEnv(gym.Env):
     ## Rendering
 
     ``render_mode="rgb_array"``: an ``(H, W, 3)`` uint8 picture of the whole map drawn by
-    :class:`alcon.eval.render.EpisodeCanvas` (the drawing of ``alcon render``); its size is fixed
+    :class:`alcon.viz.render.EpisodeCanvas` (the drawing of ``alcon render``); its size is fixed
     within an episode.
 
     ## Registered ids
@@ -494,7 +494,7 @@ class LdAlcEnv(gym.Env):
         sim, spec = self.sim, self._spec
         if sim is None or spec is None:
             raise AlconError("call reset() before render()")
-        from alcon.eval import render
+        from alcon.viz import render
 
         if self._canvas is None:
             self._canvas = render.EpisodeCanvas(sim.scene, spec, sim.prior, "agent")
@@ -506,7 +506,7 @@ def register_envs() -> None:
     """Register the three LD-ALC ids with Gymnasium (idempotent)."""
     for env_id, kwargs in ((ENV_ID, {}), (APARTMENTS_ID, {"subset": "apartments"}), (BUILDINGS_ID, {"subset": "buildings"})):
         if env_id not in gym.registry:
-            gym.register(id=env_id, entry_point="alcon.eval.env:LdAlcEnv", kwargs=kwargs, disable_env_checker=False)
+            gym.register(id=env_id, entry_point="alcon.envs.ldalc:LdAlcEnv", kwargs=kwargs, disable_env_checker=False)
 
 
 register_envs()

@@ -13,9 +13,9 @@ import math
 import numpy as np
 import pytest
 
-from alcon.learning.belief import BeliefConfig, BeliefPlanner, best_views
+from alcon.planners.belief import BeliefConfig, BeliefPlanner, best_views
 from alcon.planning.decision import Decision
-from alcon.planning.geometric import NearestFrontier
+from alcon.planners.geometric import NearestFrontier
 from alcon.sim.episodes import EpisodeConfig, EpisodeSpec, TargetSpec
 from alcon.sim.observation import Observation
 from alcon.sim.prior import Drift, Prior

@@ -8,8 +8,8 @@ from PIL import Image
 
 from alcon.cli import main
 from alcon.errors import AlconError
-from alcon.eval import render
-from alcon.eval.planners import PLANNER_NAMES
+from alcon.viz import render
+from alcon.planners.registry import PLANNER_NAMES
 from alcon.eval.runner import RunConfig, episode_spec, run_episode, scene_for
 from alcon.planning.decision import Decision
 from alcon.sim.simulation import Simulation

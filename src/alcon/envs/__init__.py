@@ -1,0 +1,1 @@
+"""The LD-ALC task as Gymnasium environments."""
