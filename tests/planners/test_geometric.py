@@ -17,6 +17,8 @@ import math
 import numpy as np
 import pytest
 
+from alcon.errors import AlconError
+from alcon.planners.registry import make_planner
 from alcon.planning.decision import Decision, Subgoal
 from alcon.planning.frontiers import FrontierCluster
 from alcon.planners.geometric import NearestFrontier, NearestFrontierConfig, Oracle, RandomFrontier
@@ -95,7 +97,7 @@ def test_nf_picks_the_min_cost_cluster(robot: tuple[int, int], expected: tuple[i
     d = decision_at(robot)
     nf = NearestFrontier()
     nf.reset(d.obs, np.random.default_rng(0))
-    goal = nf.plan(d)
+    goal = nf.plan(d).subgoal
     assert goal == Subgoal(expected)
 
 
@@ -106,8 +108,8 @@ def test_nf_cost_weights_are_configurable() -> None:
     big = NearestFrontier(NearestFrontierConfig(potential_scale=0.0, gain_scale=1.0))
     for p in (near, big):
         p.reset(d.obs, np.random.default_rng(0))
-    assert near.plan(d) == Subgoal(WEST_GOAL)
-    assert big.plan(Decision(observation(corridor_cells(), (5, 10)))) == Subgoal(EAST_GOAL)
+    assert near.plan(d).subgoal == Subgoal(WEST_GOAL)
+    assert big.plan(Decision(observation(corridor_cells(), (5, 10)))).subgoal == Subgoal(EAST_GOAL)
 
 
 class _FakeDecision:
@@ -125,9 +127,9 @@ def test_nf_cost_on_given_clusters() -> None:
     # Costs 3*2.0 - 0.5 = 5.5, 3*2.1 - 1.0 = 5.3, 3*5.0 - 3.0 = 12.0, 3*1.0 - 0.2 = 2.8.
     nf = NearestFrontier()
     clusters = [cluster((1, 1), 0.5, 2.0), cluster((2, 2), 1.0, 2.1), cluster((3, 3), 3.0, 5.0)]
-    assert nf.choose(_FakeDecision(clusters)) == Subgoal((2, 2))  # type: ignore[arg-type]
-    assert nf.choose(_FakeDecision(clusters + [cluster((4, 4), 0.2, 1.0)])) == Subgoal((4, 4))  # type: ignore[arg-type]
-    assert nf.choose(_FakeDecision([])) is None  # type: ignore[arg-type]
+    assert nf.choose(_FakeDecision(clusters)).subgoal == Subgoal((2, 2))  # type: ignore[arg-type]
+    assert nf.choose(_FakeDecision(clusters + [cluster((4, 4), 0.2, 1.0)])).subgoal == Subgoal((4, 4))  # type: ignore[arg-type]
+    assert nf.choose(_FakeDecision([])).subgoal is None  # type: ignore[arg-type]
 
 
 def test_rf_picks_reachable_clusters_uniformly_and_deterministically() -> None:
@@ -136,7 +138,7 @@ def test_rf_picks_reachable_clusters_uniformly_and_deterministically() -> None:
     for seed in range(200):
         rf = RandomFrontier()
         rf.reset(d.obs, np.random.default_rng(seed))
-        picks.append(rf.plan(d).cell)  # type: ignore[union-attr]
+        picks.append(rf.plan(d).cell)
     assert set(picks) == {WEST_GOAL, EAST_GOAL}
     share = picks.count(WEST_GOAL) / len(picks)
     assert abs(share - 0.5) < 4 * math.sqrt(0.25 / len(picks))
@@ -144,7 +146,7 @@ def test_rf_picks_reachable_clusters_uniformly_and_deterministically() -> None:
     for seed in range(200):
         rf = RandomFrontier()
         rf.reset(d.obs, np.random.default_rng(seed))
-        again.append(rf.plan(d).cell)  # type: ignore[union-attr]
+        again.append(rf.plan(d).cell)
     assert again == picks
 
 
@@ -152,7 +154,7 @@ def test_rf_sequence_follows_its_rng() -> None:
     d = decision_at((5, 16))
     rf = RandomFrontier()
     rf.reset(d.obs, np.random.default_rng(3))
-    seq = [rf.plan(d).cell for _ in range(20)]  # type: ignore[union-attr]
+    seq = [rf.plan(d).cell for _ in range(20)]
     rng = np.random.default_rng(3)
     goals = [f.goal for f in d.frontiers]
     assert seq == [tuple(int(v) for v in goals[int(rng.integers(2))]) for _ in range(20)]
@@ -163,7 +165,7 @@ def test_blacklisted_frontiers_are_skipped() -> None:
     assert [tuple(f.goal) for f in d.frontiers] == [WEST_GOAL]
     nf = NearestFrontier()
     nf.reset(d.obs, np.random.default_rng(0))
-    assert nf.plan(d) == Subgoal(WEST_GOAL)
+    assert nf.plan(d).subgoal == Subgoal(WEST_GOAL)
 
 
 def test_no_frontier_no_subgoal() -> None:
@@ -173,7 +175,7 @@ def test_no_frontier_no_subgoal() -> None:
     assert d.frontiers == []
     for planner in (RandomFrontier(), NearestFrontier()):
         planner.reset(d.obs, np.random.default_rng(0))
-        assert planner.plan(d) is None
+        assert planner.plan(d).subgoal is None
 
 
 def test_window_restricts_the_work_and_keeps_global_cells() -> None:
@@ -185,11 +187,12 @@ def test_window_restricts_the_work_and_keeps_global_cells() -> None:
 
 def test_oracle_goes_straight_to_a_reachable_pvp() -> None:
     d = decision_at((5, 16))
-    oracle = Oracle()
-    oracle.reset(d.obs, np.random.default_rng(0), truth=truth((7, 20), box_xy=(2.05, 0.3)))
-    goal = oracle.plan(d)
+    oracle = Oracle(truth((7, 20), box_xy=(2.05, 0.3)))
+    oracle.reset(d.obs, np.random.default_rng(0))
+    choice = oracle.plan(d)
+    goal = choice.subgoal
     # The PVP (7, 20) is x 2.05, y 0.75: the box (x 1.95..2.15, y 0.2..0.4) is nearest at (2.05, 0.4).
-    assert goal is not None
+    assert goal is not None and choice.reason == "approach target"
     assert goal.cell == (7, 20)
     assert goal.look_at_xy == pytest.approx((2.05, 0.4))
 
@@ -207,15 +210,18 @@ def test_oracle_goes_straight_to_a_reachable_pvp() -> None:
 )
 def test_oracle_explores_toward_an_unreachable_pvp(pvp: tuple[int, int], expected: tuple[int, int]) -> None:
     d = decision_at((5, 16))
-    oracle = Oracle()
-    oracle.reset(d.obs, np.random.default_rng(0), truth=truth(pvp))
-    assert oracle.plan(d) == Subgoal(expected)
+    oracle = Oracle(truth(pvp))
+    oracle.reset(d.obs, np.random.default_rng(0))
+    assert oracle.plan(d).subgoal == Subgoal(expected)
 
 
-def test_oracle_needs_the_truth() -> None:
+def test_the_registry_builds_the_oracle_only_with_the_truth() -> None:
+    with pytest.raises(AlconError, match="truth"):
+        make_planner("oracle")
+    oracle = make_planner("oracle", truth=truth((5, 39)))
     d = decision_at((5, 16))
-    with pytest.raises(ValueError, match="truth"):
-        Oracle().reset(d.obs, np.random.default_rng(0))
+    oracle.reset(d.obs, np.random.default_rng(0))
+    assert oracle.plan(d).subgoal == Subgoal(EAST_GOAL)
 
 
 def mug(x: float, y: float, label: str = "mug") -> Detection:
@@ -229,13 +235,13 @@ def test_detected_target_label_is_approached_by_nf_but_not_rf() -> None:
     d = decision_at((5, 10), detections=(mug(2.58, 0.57),))
     nf = NearestFrontier()
     nf.reset(d.obs, np.random.default_rng(0))
-    goal = nf.plan(d)
+    goal = nf.plan(d).subgoal
     assert goal is not None and goal.cell == (5, 13)
     assert goal.look_at_xy == pytest.approx((2.48, 0.55))
     rf = RandomFrontier()
     rf.reset(d.obs, np.random.default_rng(0))
-    assert rf.plan(d).cell in (WEST_GOAL, EAST_GOAL)  # type: ignore[union-attr]
+    assert rf.plan(d).cell in (WEST_GOAL, EAST_GOAL)
     # Another label is no cue: nf explores (west 3*0.8 - 0.5 = 1.9 < east 3*2.1 - 0.9 = 5.4).
     other = decision_at((5, 10), detections=(mug(2.58, 0.57, label="cup"),))
     nf.reset(other.obs, np.random.default_rng(0))
-    assert nf.plan(other) == Subgoal(WEST_GOAL)
+    assert nf.plan(other).subgoal == Subgoal(WEST_GOAL)

@@ -50,9 +50,11 @@ def test_alc_goes_to_the_frontier_nearest_the_predicted_pvp() -> None:
     planner = LearnedAlc()
     for pred, side in (((25, 132), 120), ((25, 28), 40)):
         d = decision(pred)
-        p = planner.point(d)
+        p, points = planner.point(d)
         assert p is not None and np.hypot(*(p - pred)) * 0.1 < 0.5  # the shipped f_ALC finds the disk
-        assert planner.choose(d).cell[1] == side
+        assert points["p_ALC"] == pytest.approx(tuple(d.obs.internal.cell_to_world(p)))
+        choice = planner.choose(d)
+        assert choice.cell is not None and choice.cell[1] == side and choice.points_xy == points
 
 
 def test_alcon_falls_back_to_on_when_alc_is_outside_the_map() -> None:
@@ -63,8 +65,12 @@ def test_alcon_falls_back_to_on_when_alc_is_outside_the_map() -> None:
     d = decision((25, 400))
     planner.reset(d.obs, np.random.default_rng(0))
     assert planner.w_alc > 0.8  # K = 1 m: the linear rule trusts the prior
-    assert planner.alc.point(d) is None
-    assert planner.choose(d) == snap_to_frontier(d, on.point(d))
+    assert planner.alc.point(d) == (None, {})
+    p_on, on_points = on.point(d)
+    assert p_on is not None
+    choice = planner.choose(d)
+    assert choice.subgoal == snap_to_frontier(d, p_on)
+    assert "p_ALC" not in choice.points_xy and choice.points_xy["p"] == on_points["p_ON"]
 
 
 def test_alcon_with_full_weight_follows_alc() -> None:
@@ -73,4 +79,6 @@ def test_alcon_with_full_weight_follows_alc() -> None:
     d = decision((25, 28), k_m=0.0)
     planner.reset(d.obs, np.random.default_rng(0))
     assert planner.w_alc == 1.0
-    assert planner.choose(d).cell[1] == 40
+    choice = planner.choose(d)
+    assert choice.cell is not None and choice.cell[1] == 40
+    assert choice.points_xy["p"] == pytest.approx(choice.points_xy["p_ALC"])

@@ -12,7 +12,7 @@ from alcon.planning.decision import Decision
 from alcon.semantics import embeddings
 from alcon.semantics.embeddings import Similarity, TableSimilarity
 from alcon.semantics.score_map import on_score_map
-from alcon.planners.tfp import TfpConfig, TrainingFreePlanner, vocabulary
+from alcon.planners.tfp import TfpConfig, TfpUtilities, TrainingFreePlanner, vocabulary
 from alcon.sim.detection import Detection
 from alcon.sim.observation import Observation
 from alcon.sim.prior import Drift, Prior
@@ -83,26 +83,26 @@ def test_frontier_near_a_bathroom_cue_beats_one_near_a_bed(real: Similarity, cue
     kind = "room" if cue == "bathroom" else "object"
     dets = [_det(cue, (cue_x, 3.0), kind, 1), _det("bed", (bed_x, 3.0), "object", 2)]
     planner = TrainingFreePlanner(similarity=real)
-    goal, decision = _plan(planner, _obs(dets))
-    assert goal is not None
+    choice, decision = _plan(planner, _obs(dets))
+    goal = choice.subgoal
+    assert goal is not None and choice.reason == "frontier"
     assert (goal.cell[1] > 100) == bed_left  # the goal is at the cue's end of the hall
-    u = planner.last_utilities
-    assert u is not None and u.semantic
+    u = choice.utilities
+    assert isinstance(u, TfpUtilities) and u.semantic
     assert u.u_sem.sum() == pytest.approx(1.0) and u.u_geo.sum() == pytest.approx(1.0)
     assert np.allclose(u.u, 0.1 * u.u_geo + 0.9 * u.u_sem)
     k = u.best
     assert tuple(u.clusters[k].goal) == goal.cell
-    assert planner.last_pm_xy == pytest.approx(tuple(decision.obs.internal.cell_to_world(u.clusters[k].centroid)))
-    assert abs(planner.last_pm_xy[0] - cue_x) < 1.0
+    assert choice.points_xy["p_M"] == pytest.approx(tuple(decision.obs.internal.cell_to_world(u.clusters[k].centroid)))
+    assert abs(choice.points_xy["p_M"][0] - cue_x) < 1.0
 
 
 def test_utility_follows_the_structnav_formula() -> None:
     sim = TableSimilarity({("bath", "toilet"): 0.8, ("bed", "toilet"): 0.2})
     dets = [_det("bath", (LEFT_X, 3.0), sid=1), _det("bed", (RIGHT_X, 3.0), sid=2)]
     planner = TrainingFreePlanner(TfpConfig(sim_noise_sigma=0.0), similarity=sim)
-    _plan(planner, _obs(dets, robot=(30, 80)))
-    u = planner.last_utilities
-    assert u is not None
+    u = _plan(planner, _obs(dets, robot=(30, 80)))[0].utilities
+    assert isinstance(u, TfpUtilities)
     s = np.array([0.8, 0.2])
     xy = np.array([[LEFT_X, 3.0], [RIGHT_X, 3.0]])
     sem, geo = [], []
@@ -118,9 +118,9 @@ def test_without_semantic_evidence_it_is_geometric() -> None:
     sim = TableSimilarity({}, default=0.0)
     for dets in ([], [_det("lamp", (RIGHT_X, 3.0), sid=1)]):  # nothing seen / nothing related
         planner = TrainingFreePlanner(TfpConfig(sim_noise_sigma=0.0), similarity=sim)
-        goal, _ = _plan(planner, _obs(dets, robot=(30, 70)))
-        u = planner.last_utilities
-        assert u is not None and not u.semantic and not u.u_sem.any()
+        choice, _ = _plan(planner, _obs(dets, robot=(30, 70)))
+        goal, u = choice.subgoal, choice.utilities
+        assert isinstance(u, TfpUtilities) and not u.semantic and not u.u_sem.any()
         assert np.array_equal(u.u, u.u_geo)
         assert goal is not None and goal.cell[1] < 100  # the nearer frontier
 
@@ -128,9 +128,9 @@ def test_without_semantic_evidence_it_is_geometric() -> None:
 def test_multi_pvp_uses_the_best_target() -> None:
     sim = TableSimilarity({("tv stand", "sofa"): 0.9, ("tv stand", "toilet"): 0.0, ("towel", "toilet"): 0.3})
     dets = [_det("towel", (LEFT_X, 3.0), sid=1), _det("tv stand", (RIGHT_X, 3.0), sid=2)]
-    goal, _ = _plan(TrainingFreePlanner(similarity=sim), _obs(dets, targets=("toilet", "sofa")))
+    goal = _plan(TrainingFreePlanner(similarity=sim), _obs(dets, targets=("toilet", "sofa")))[0].subgoal
     assert goal is not None and goal.cell[1] > 100
-    goal, _ = _plan(TrainingFreePlanner(similarity=sim), _obs(dets, targets=("toilet",)))
+    goal = _plan(TrainingFreePlanner(similarity=sim), _obs(dets, targets=("toilet",)))[0].subgoal
     assert goal is not None and goal.cell[1] < 100
 
 
@@ -138,10 +138,11 @@ def test_a_detected_target_instance_is_approached_directly() -> None:
     sim = TableSimilarity({("bath", "toilet"): 0.9})
     dets = [_det("bath", (LEFT_X, 3.0), sid=1), _det("toilet", (13.0, 3.0), sid=2)]
     planner = TrainingFreePlanner(similarity=sim)
-    goal, _ = _plan(planner, _obs(dets))
+    choice, _ = _plan(planner, _obs(dets))
+    goal = choice.subgoal
     assert goal is not None and goal.look_at_xy is not None
     assert math.dist(_hall().cell_to_world(goal.cell), (13.0, 3.0)) <= 1.2 + 0.3 + 0.1
-    assert planner.last_pm_xy is None and planner.last_utilities is None
+    assert choice.reason == "approach target" and not choice.points_xy and choice.utilities is None
     assert isinstance(planner, Planner) and planner.name == "tfp"
 
 
@@ -164,7 +165,8 @@ def test_score_map_and_on_map_from_the_planner(real: Similarity) -> None:
     obs = _obs(dets)
     planner = TrainingFreePlanner(TfpConfig(sim_noise_sigma=0.0), similarity=real)
     planner.reset(obs, np.random.default_rng(0))
-    scores = planner.score_map(obs)
+    scores = planner.scores(obs)
+    assert np.array_equal(planner.score_map(obs), scores)
     assert scores.shape == obs.internal.shape and np.count_nonzero(scores) == 3
     r, c = obs.internal.world_to_cell((LEFT_X, 3.0))
     assert scores[r, c] == scores.max() == round(255 * real.sim("bathroom", "toilet"))
@@ -195,21 +197,40 @@ def test_warm_up_embeds_the_vocabulary_once(tmp_path, monkeypatch: pytest.Monkey
         embeddings.default_similarity.cache_clear()
 
 
-def test_full_episode_with_the_real_model(real: Similarity, monkeypatch: pytest.MonkeyPatch) -> None:
-    from alcon.eval import runner
+def test_score_map_leaves_the_noise_stream_alone() -> None:
+    """The declared score map is for pictures: calling it must not draw the episode's noise."""
+    sim = TableSimilarity({("bath", "toilet"): 0.5, ("bed", "toilet"): 0.2})
+    first = _obs([_det("bath", (LEFT_X, 3.0), sid=1)])
+    later = _obs([_det("bed", (RIGHT_X, 3.0), sid=2), _det("bath", (LEFT_X, 3.0), sid=1)])
+    watched, plain = TrainingFreePlanner(similarity=sim), TrainingFreePlanner(similarity=sim)
+    for p in (watched, plain):
+        p.reset(first, np.random.default_rng(4))
+    watched.score_map(later)  # would draw the bed's offset before the bath's, were it not on a copy
+    watched.scores(first)
+    plain.scores(first)
+    assert np.array_equal(watched.cue_similarities(later), plain.cue_similarities(later))
 
-    seen: list[tuple[int, int]] = []
+
+def test_full_episode_with_the_real_model(real: Similarity) -> None:
+    from alcon.eval import runner
+    from alcon.planners.episode import Step
+
     planner = TrainingFreePlanner(similarity=real)
-    monkeypatch.setattr(runner, "make_planner", lambda name: planner)
     config = runner.RunConfig(workspaces=("procedural:3",), seed=0)
     spec = runner.episode_spec(config, 0)
     assert spec is not None
+    seen: list[tuple[int, int]] = []
+    checked = 0
 
-    def trace(sim, decision, goal):
-        seen.append((decision.obs.decision, len(decision.obs.detections)))
-        if goal is not None and sim.decisions >= config.episode.rf_decisions and planner.last_pm_xy is not None:
-            assert planner.last_utilities is not None and goal.cell == tuple(planner.last_utilities.clusters[planner.last_utilities.best].goal)
+    def trace(step: Step) -> None:
+        nonlocal checked
+        seen.append((step.decision.obs.decision, len(step.decision.obs.detections)))
+        choice = step.choice
+        if choice is not None and isinstance(choice.utilities, TfpUtilities):
+            u = choice.utilities
+            assert choice.cell == tuple(u.clusters[u.best].goal)
+            checked += 1
 
-    row = runner.run_episode(config, spec, "tfp", trace=trace)
+    row = runner.run_episode(config, spec, planner, trace=trace)
     assert row["planner"] == "tfp" and row["decisions"] >= 1 and row["path_m"] > 0
-    assert seen
+    assert seen and checked >= 1
