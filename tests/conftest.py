@@ -2,15 +2,20 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import numpy as np
 import pytest
+from numpy.typing import NDArray
 
+from alcon.eval.rows import EpisodeRow
+from alcon.sim.detection import Detection
+from alcon.sim.observation import Observation
+from alcon.sim.prior import Drift, Prior
 from alcon.sim.sensor import FovSensor
 from alcon.world.geodesic import GridGraph
-from alcon.world.grid import FREE
+from alcon.world.grid import FREE, OCCUPIED, UNKNOWN, Grid
 from alcon.world.traversability import main_component, traversable_mask
 from alcon.world.workspace import Workspace
 
@@ -27,13 +32,12 @@ def shared_workspaces() -> Path:
     return path
 
 
-def shortest_from_map(ws: Workspace, row: dict[str, object]) -> float | None:
+def shortest_from_map(ws: Workspace, row: EpisodeRow) -> float | None:
     """l from the row's start and target and the workspace alone; None when the target is not in it."""
-    tid = int(row["target_id"])  # type: ignore[arg-type]
-    if tid >= len(ws.objects):
+    if row.target_id >= len(ws.objects):
         return None
-    obj = ws.objects[tid]
-    if obj.label != row["target_label"] or obj.center_xy != (row["target_x"], row["target_y"]):
+    obj = ws.objects[row.target_id]
+    if obj.label != row.target_label or obj.center_xy != (row.target_x, row.target_y):
         return None
     grid = ws.grid
     trav = main_component(traversable_mask(grid))
@@ -44,12 +48,64 @@ def shortest_from_map(ws: Workspace, row: dict[str, object]) -> float | None:
     seen = sensor.line_of_sight(np.repeat(cand, len(box), axis=0), np.tile(box, (len(cand), 1)))
     region = cand[seen.reshape(len(cand), len(box)).any(axis=1)]
     field = GridGraph.build(trav, grid.resolution_m).field(region)
-    start = grid.world_to_cell(np.array([row["start_x"], row["start_y"]], dtype=float))
+    start = grid.world_to_cell(np.array([row.start_x, row.start_y], dtype=float))
     return float(field.distance_m[start[0], start[1]])
 
 
 @pytest.fixture(scope="session")
-def ell_from_map() -> Callable[[Workspace, dict[str, object]], float | None]:
+def ell_from_map() -> Callable[[Workspace, EpisodeRow], float | None]:
     """SPEC §13: anyone must be able to recompute l from a row and the map alone; this does it
     independently of the package's own success-region code."""
     return shortest_from_map
+
+
+CELL_OF_CHAR: dict[str, int] = {".": FREE, "#": OCCUPIED, "?": UNKNOWN}
+"""Characters of a map drawn as text."""
+
+
+def cells_from_text(rows: Sequence[str]) -> NDArray[np.uint8]:
+    """A map drawn as text, **row 0 first** (row 0 is the minimum y): ``.`` free, ``#`` occupied, ``?`` unknown."""
+    if len({len(r) for r in rows}) != 1:
+        raise ValueError("every row of a text map must have the same length")
+    return np.array([[CELL_OF_CHAR[ch] for ch in row] for row in rows], dtype=np.uint8)
+
+
+def observation_of(
+    cells: NDArray[np.uint8],
+    robot: tuple[int, int],
+    *,
+    window: tuple[slice, slice] | None = None,
+    resolution_m: float = 0.1,
+    detections: tuple[Detection, ...] = (),
+    target_labels: tuple[str, ...] = ("toilet",),
+) -> Observation:
+    """An :class:`Observation` of the internal map ``cells`` (origin 0, 0) with the robot on ``robot``,
+    facing +x. The window defaults to the whole map; the prior is the map itself, undrifted, K = 1 m."""
+    grid = Grid.from_cells(cells, resolution_m)
+    xy = grid.cell_to_world(robot)
+    prior = Prior(grid, Drift((0.0, 0.0), (0.0, 0.0), 0.0), tuple((0.0, 0.0) for _ in target_labels), tuple(1.0 for _ in target_labels))
+    return Observation(
+        internal=grid,
+        window=window if window is not None else (slice(0, grid.shape[0]), slice(0, grid.shape[1])),
+        cell=robot,
+        world_xy=(float(xy[0]), float(xy[1])),
+        yaw_rad=0.0,
+        detections=detections,
+        target_labels=target_labels,
+        prior=prior,
+        decision=0,
+        visited_cells=np.array([robot], dtype=np.int64),
+        view_distance_m=np.full(grid.shape, np.inf),
+    )
+
+
+@pytest.fixture(scope="session")
+def text_map() -> Callable[[Sequence[str]], NDArray[np.uint8]]:
+    """``text_map(rows)``: :func:`cells_from_text` (a fixture: test folders have conftests of their own)."""
+    return cells_from_text
+
+
+@pytest.fixture(scope="session")
+def make_observation() -> Callable[..., Observation]:
+    """``make_observation(cells, robot, **kw)``: :func:`observation_of`."""
+    return observation_of

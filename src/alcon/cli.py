@@ -203,8 +203,8 @@ def _render(args: argparse.Namespace) -> int:
     result = render_episode(config, spec, planner, args.out, max_px=args.size)
     row = result.row
     print(
-        f"{planner}: {'success' if row['success'] else 'failure'}, SPL {row['spl']:.3f}, path {row['path_m']:.1f} m "
-        f"(shortest {row['shortest_m']:.1f} m), {row['decisions']} decisions; {result.frames} frame(s) in {result.path}"
+        f"{planner}: {'success' if row.success else 'failure'}, SPL {row.spl:.3f}, path {row.path_m:.1f} m "
+        f"(shortest {row.shortest_m:.1f} m), {row.decisions} decisions; {result.frames} frame(s) in {result.path}"
     )
     return 0
 

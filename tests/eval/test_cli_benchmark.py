@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from alcon.cli import main
+from alcon.eval.rows import EpisodeRow
 from alcon.world.catalog import open_workspace
 
 pytestmark = pytest.mark.slow
@@ -167,7 +168,7 @@ def test_shortest_is_recomputable_from_the_plain_maps(bench_plain, ell_from_map)
     rows = read_rows(out)
     assert len(rows) == 12
     for r in one_per_episode(rows):
-        got = ell_from_map(open_workspace(str(r["workspace"]), r["furnish_seed"]), r)
+        got = ell_from_map(open_workspace(str(r["workspace"]), r["furnish_seed"]), EpisodeRow(**r))
         assert got == pytest.approx(r["shortest_m"], abs=1e-6)
 
 
@@ -176,14 +177,14 @@ def test_furnished_shortest_is_recomputable_with_the_furnish_seed(bench, ell_fro
     _, out, _ = bench
     seed = json.loads((out / "summary.json").read_text())["furnish"]["seed"]
     for r in one_per_episode(read_rows(out)):
-        got = ell_from_map(open_workspace(str(r["workspace"]), seed), r)
+        got = ell_from_map(open_workspace(str(r["workspace"]), seed), EpisodeRow(**r))
         assert got == pytest.approx(r["shortest_m"], abs=1e-6)
 
 
 def test_furnished_shortest_is_recomputable_from_the_map_alone(bench, ell_from_map) -> None:
     _, out, _ = bench
     for r in one_per_episode(read_rows(out)):
-        got = ell_from_map(open_workspace(str(r["workspace"]), r["furnish_seed"]), r)
+        got = ell_from_map(open_workspace(str(r["workspace"]), r["furnish_seed"]), EpisodeRow(**r))
         assert got is not None, f"episode {r['episode']}: target {r['target_id']} ({r['target_label']}) is not in the map"
         assert got == pytest.approx(r["shortest_m"], abs=1e-6)
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import importlib.util
+from dataclasses import replace
 
 import pytest
 
@@ -24,7 +25,7 @@ def _rows(out):
         rows = store.rows()
     finally:
         store.close()
-    return sorted(({k: v for k, v in r.items() if k != "decision_ms_median"} for r in rows), key=lambda r: (r["episode"], r["planner"]))
+    return sorted((replace(r, decision_ms_median=0.0) for r in rows), key=lambda r: (r.episode, r.planner))
 
 
 @pytest.mark.slow
@@ -69,7 +70,7 @@ def test_an_initialised_ray_is_used_and_left_running():
     try:
         results = list(run_ray(RunConfig(HOMES, 0), [(0, ("rf",)), (1, ("rf",))], 1, None))
         assert sorted(e for e, _ in results) == [0, 1]
-        assert all(len(rows) == 1 and rows[0]["planner"] == "rf" for _, rows in results)
+        assert all(len(rows) == 1 and rows[0].planner == "rf" for _, rows in results)
         assert ray.is_initialized()
     finally:
         ray.shutdown()

@@ -9,13 +9,16 @@ from __future__ import annotations
 
 import json
 import math
+from dataclasses import asdict, fields, replace
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+from alcon.eval.rows import EpisodeRow
 from alcon.eval.runner import RunConfig, episode_spec, run_episode
-from alcon.eval.store import NAMES
+from alcon.eval.store import NAMES, EpisodeStore
+from alcon.planners.episode import Step
 from alcon.sim.episodes import EpisodeConfig
 from alcon.world.grid import FREE, OCCUPIED, Grid
 from alcon.world.loader import load_workspace
@@ -63,53 +66,66 @@ def test_episode_spec_is_deterministic(run_config: RunConfig) -> None:
 def oracle_run(run_config: RunConfig):
     spec = episode_spec(run_config, 0)
     assert spec is not None
-    calls = []
-    row = run_episode(run_config, spec, "oracle", trace=lambda sim, d, g: calls.append((sim, g)))
+    calls: list[Step] = []
+    row = run_episode(run_config, spec, "oracle", trace=calls.append)
     return spec, row, calls
 
 
 def test_row_has_every_spec_column(oracle_run) -> None:
     _, row, _ = oracle_run
-    assert set(SPEC_COLUMNS) <= set(row)
+    assert isinstance(row, EpisodeRow)
+    assert set(SPEC_COLUMNS) <= {f.name for f in fields(row)}
     assert set(SPEC_COLUMNS) <= set(NAMES)
-    json.dumps(row)
+    assert json.loads(json.dumps(asdict(row))) == asdict(row)
+
+
+def test_a_run_row_round_trips_through_the_store(oracle_run, tmp_path: Path) -> None:
+    _, row, _ = oracle_run
+    store = EpisodeStore(tmp_path / "episodes.sqlite")
+    try:
+        store.add([row])
+        assert store.rows() == [row]
+    finally:
+        store.close()
 
 
 def test_oracle_succeeds_and_the_row_is_consistent(oracle_run, run_config: RunConfig) -> None:
     spec, row, _ = oracle_run
-    assert row["success"] == 1
-    assert row["planner"] == "oracle" and row["episode"] == 0 and row["seed"] == 5
-    assert row["workspace"] == run_config.workspaces[0]
-    assert (row["target_id"], row["target_label"], row["target_x"], row["target_y"]) == (0, "refrigerator", 9.7, 0.6)
-    assert row["n_targets"] == 1 and row["prior_failed"] == 0
-    assert 0.5 <= row["k_m"] <= 2.0
-    assert math.dist((row["pred_x"], row["pred_y"]), (row["pvp_x"], row["pvp_y"])) <= row["k_m"] + 1e-9
-    assert row["dtg_m"] == 0.0
-    assert row["path_m"] >= row["shortest_m"] - 1e-9
-    assert row["spl"] == pytest.approx(row["shortest_m"] / row["path_m"])
-    assert row["soft_spl"] == pytest.approx(row["spl"])
-    assert 1 <= row["decisions"] <= 60
-    assert row["decision_ms_median"] >= 0.0
-    assert (row["start_x"], row["start_y"]) == spec.start_xy and row["start_yaw"] == spec.start_yaw
+    assert row.success == 1
+    assert row.planner == "oracle" and row.episode == 0 and row.seed == 5
+    assert row.workspace == run_config.workspaces[0]
+    assert (row.target_id, row.target_label, row.target_x, row.target_y) == (0, "refrigerator", 9.7, 0.6)
+    assert row.n_targets == 1 and row.prior_failed == 0 and row.furnish_seed is None
+    assert 0.5 <= row.k_m <= 2.0
+    assert math.dist((row.pred_x, row.pred_y), (row.pvp_x, row.pvp_y)) <= row.k_m + 1e-9
+    assert row.dtg_m == 0.0
+    assert row.path_m >= row.shortest_m - 1e-9
+    assert row.spl == pytest.approx(row.shortest_m / row.path_m)
+    assert row.soft_spl == pytest.approx(row.spl)
+    assert 1 <= row.decisions <= 60
+    assert row.decision_ms_median >= 0.0
+    assert (row.start_x, row.start_y) == spec.start_xy and row.start_yaw == spec.start_yaw
 
 
 def test_shortest_is_recomputable_from_the_row_and_the_map(oracle_run, ell_from_map) -> None:
     _, row, _ = oracle_run
-    start_col = int(row["start_x"] / 0.1)
-    assert row["shortest_m"] == pytest.approx((79 - start_col) * 0.1)  # by hand
-    assert 4.0 - 1e-9 <= row["shortest_m"] <= 6.0 + 1e-9
-    assert ell_from_map(load_workspace(str(row["workspace"])), row) == pytest.approx(row["shortest_m"], abs=1e-9)
+    start_col = int(row.start_x / 0.1)
+    assert row.shortest_m == pytest.approx((79 - start_col) * 0.1)  # by hand
+    assert 4.0 - 1e-9 <= row.shortest_m <= 6.0 + 1e-9
+    assert ell_from_map(load_workspace(row.workspace), row) == pytest.approx(row.shortest_m, abs=1e-9)
 
 
 def test_path_is_the_length_of_the_driven_trajectory(oracle_run) -> None:
     _, row, calls = oracle_run
-    sim = calls[-1][0]
+    sim = calls[-1].sim
     steps = np.diff(np.asarray(sim.trajectory), axis=0)
     assert np.abs(steps).max() == 1  # cell by cell
-    assert row["path_m"] == pytest.approx(float(np.hypot(steps[:, 0], steps[:, 1]).sum() * 0.1))
+    assert row.path_m == pytest.approx(float(np.hypot(steps[:, 0], steps[:, 1]).sum() * 0.1))
     # One trace call per decision, plus the final state.
-    assert len(calls) == row["decisions"] + 1
-    assert calls[-1][1] is None
+    assert len(calls) == row.decisions + 1
+    assert calls[-1].final and calls[-1].choice is None
+    assert not any(step.final for step in calls[:-1])
+    assert all(step.planner is calls[0].planner and step.planner is not None for step in calls)
     # The episode ended where the target was recognised: within 1.6 m of the box.
     box = sim.scene.workspace.objects[0]
     assert box.distance_m(sim.world_xy) <= 1.6
@@ -121,10 +137,10 @@ def test_every_planner_runs_the_same_episode(run_config: RunConfig) -> None:
     rows = {p: run_episode(run_config, spec, p) for p in ("rf", "nf", "oracle")}
     episode_cols = [c for c in SPEC_COLUMNS[:18] if c != "planner"] + ["shortest_m"]
     for p in ("nf", "oracle"):
-        assert {c: rows[p][c] for c in episode_cols} == {c: rows["rf"][c] for c in episode_cols}
+        assert {c: getattr(rows[p], c) for c in episode_cols} == {c: getattr(rows["rf"], c) for c in episode_cols}
     for r in rows.values():
-        assert r["success"] == 1  # a 10 m corridor: every planner finds the fridge
-        assert r["spl"] == pytest.approx(r["shortest_m"] / max(r["path_m"], r["shortest_m"]))
+        assert r.success == 1  # a 10 m corridor: every planner finds the fridge
+        assert r.spl == pytest.approx(r.shortest_m / max(r.path_m, r.shortest_m))
 
 
 def test_runs_are_reproducible(run_config: RunConfig) -> None:
@@ -132,8 +148,7 @@ def test_runs_are_reproducible(run_config: RunConfig) -> None:
     assert spec is not None
     a = run_episode(run_config, spec, "rf")
     b = run_episode(run_config, spec, "rf")
-    a.pop("decision_ms_median"), b.pop("decision_ms_median")
-    assert a == b
+    assert replace(a, decision_ms_median=0.0) == replace(b, decision_ms_median=0.0)
 
 
 def test_a_failed_episode_reports_distance_to_goal_and_soft_spl(run_config: RunConfig) -> None:
@@ -143,12 +158,12 @@ def test_a_failed_episode_reports_distance_to_goal_and_soft_spl(run_config: RunC
     spec = episode_spec(tight, 0)
     assert spec is not None
     calls = []
-    row = run_episode(tight, spec, "rf", trace=lambda sim, d, g: calls.append(sim))
-    assert row["decisions"] == 1
-    assert row["success"] == 0 and row["spl"] == 0.0
+    row = run_episode(tight, spec, "rf", trace=lambda step: calls.append(step.sim))
+    assert row.decisions == 1
+    assert row.success == 0 and row.spl == 0.0
     end = calls[-1].cell
     # DTG by hand: the distance from the final cell to column 79 (it stays west of the region).
     assert end[1] < 79
-    assert row["dtg_m"] == pytest.approx((79 - end[1]) * 0.1)
-    expected = max(0.0, 1 - row["dtg_m"] / row["shortest_m"]) * row["shortest_m"] / max(row["path_m"], row["shortest_m"])
-    assert row["soft_spl"] == pytest.approx(expected)
+    assert row.dtg_m == pytest.approx((79 - end[1]) * 0.1)
+    expected = max(0.0, 1 - row.dtg_m / row.shortest_m) * row.shortest_m / max(row.path_m, row.shortest_m)
+    assert row.soft_spl == pytest.approx(expected)

@@ -3,35 +3,43 @@
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
+from dataclasses import replace
 
 import numpy as np
 import pytest
 
-from alcon.eval.summary import build_summary, paired_summary, planner_summary
+from alcon.eval.rows import EpisodeRow
+from alcon.eval.summary import SummaryHeader, build_summary, paired_summary, planner_summary
 
-
-def row(planner: str, episode: int, spl: float, success: int, soft: float, dtg: float, path: float, dec: int, ms: float):
-    return {
-        "planner": planner, "episode": episode, "spl": spl, "success": success, "soft_spl": soft,
-        "dtg_m": dtg, "path_m": path, "decisions": dec, "decision_ms_median": ms,
-    }
-
-
-ROWS = [
-    row("rf", 0, 0.5, 1, 0.5, 0.0, 10.0, 8, 1.0),
-    row("rf", 1, 0.0, 0, 0.2, 4.0, 30.0, 60, 2.0),
-    row("rf", 2, 0.25, 1, 0.25, 0.0, 16.0, 12, 4.0),
-    row("nf", 0, 1.0, 1, 1.0, 0.0, 5.0, 3, 1.5),
-    row("nf", 1, 0.5, 1, 0.5, 0.0, 12.0, 9, 2.5),
-    row("nf", 2, 0.25, 1, 0.25, 0.0, 16.0, 14, 3.5),
-    row("oracle", 0, 1.0, 1, 1.0, 0.0, 5.0, 2, 0.5),
-    row("oracle", 2, 0.75, 1, 0.75, 0.0, 5.3, 4, 0.7),  # episode 1 missing for the oracle
+# planner, episode, spl, success, soft_spl, dtg_m, path_m, decisions, decision_ms_median
+TABLE = [
+    ("rf", 0, 0.5, 1, 0.5, 0.0, 10.0, 8, 1.0),
+    ("rf", 1, 0.0, 0, 0.2, 4.0, 30.0, 60, 2.0),
+    ("rf", 2, 0.25, 1, 0.25, 0.0, 16.0, 12, 4.0),
+    ("nf", 0, 1.0, 1, 1.0, 0.0, 5.0, 3, 1.5),
+    ("nf", 1, 0.5, 1, 0.5, 0.0, 12.0, 9, 2.5),
+    ("nf", 2, 0.25, 1, 0.25, 0.0, 16.0, 14, 3.5),
+    ("oracle", 0, 1.0, 1, 1.0, 0.0, 5.0, 2, 0.5),
+    ("oracle", 2, 0.75, 1, 0.75, 0.0, 5.3, 4, 0.7),  # episode 1 missing for the oracle
 ]
-HEADER = {"alcon_version": "0.1.0", "seed": 3, "episodes": 3, "budget": {"decisions": 60, "path_m": 150.0}}
+HEADER: SummaryHeader = {
+    "alcon_version": "0.1.0", "seed": 3, "episodes": 3, "budget": {"decisions": 60, "path_m": 150.0},
+    "workspaces": ["procedural:0"], "k_range_m": [0.5, 6.0], "prior_failure_rate": 0.0, "n_targets": 1,
+    "rf_decisions": 5, "furnish": {"enabled": True, "seed": 0}, "skipped_episodes": 0,
+}
 
 
-def test_planner_means_are_the_hand_computed_ones() -> None:
-    s = build_summary(HEADER, ("rf", "nf", "oracle"), ROWS)
+@pytest.fixture(scope="module")
+def rows(make_row: Callable[..., EpisodeRow]) -> list[EpisodeRow]:
+    return [
+        make_row(planner=p, episode=e, spl=spl, success=ok, soft_spl=soft, dtg_m=dtg, path_m=path, decisions=dec, decision_ms_median=ms)
+        for p, e, spl, ok, soft, dtg, path, dec, ms in TABLE
+    ]
+
+
+def test_planner_means_are_the_hand_computed_ones(rows: list[EpisodeRow]) -> None:
+    s = build_summary(HEADER, ("rf", "nf", "oracle"), rows)
     rf = s["planners"]["rf"]
     assert rf["n"] == 3
     assert rf["spl"] == pytest.approx(0.25)  # (0.5 + 0 + 0.25) / 3
@@ -47,16 +55,15 @@ def test_planner_means_are_the_hand_computed_ones() -> None:
     assert nf["spl"] == pytest.approx(1.75 / 3)
     assert nf["success_rate"] == 1.0
     assert nf["decision_ms_median"] == pytest.approx(2.5)
-    assert planner_summary("nf", [r for r in ROWS if r["planner"] == "nf"]) == nf
+    assert planner_summary("nf", [r for r in rows if r.planner == "nf"]) == nf
     oracle = s["planners"]["oracle"]
     assert oracle["n"] == 2 and oracle["spl"] == pytest.approx(0.875)
     assert oracle["decision_ms_median"] == pytest.approx(0.6)  # median of two is their mean
 
 
-def test_header_is_kept_and_every_planner_key_is_present() -> None:
-    s = build_summary(HEADER, ("rf", "nf", "oracle"), ROWS)
-    for k, v in HEADER.items():
-        assert s[k] == v
+def test_header_is_kept_and_every_planner_key_is_present(rows: list[EpisodeRow]) -> None:
+    s = build_summary(HEADER, ("rf", "nf", "oracle"), rows)
+    assert {k: v for k, v in s.items() if k in HEADER} == HEADER
     assert list(s["planners"]) == ["rf", "nf", "oracle"]
     keys = {"n", "spl", "spl_ci95", "success_rate", "soft_spl", "dtg_m", "path_m", "decisions", "decision_ms_median"}
     for p in s["planners"].values():
@@ -64,16 +71,16 @@ def test_header_is_kept_and_every_planner_key_is_present() -> None:
     json.dumps(s)  # serialisable
 
 
-def test_paired_keys_are_later_minus_earlier_in_the_given_order() -> None:
-    s = build_summary(HEADER, ("rf", "nf", "oracle"), ROWS)
+def test_paired_keys_are_later_minus_earlier_in_the_given_order(rows: list[EpisodeRow]) -> None:
+    s = build_summary(HEADER, ("rf", "nf", "oracle"), rows)
     assert list(s["paired"]) == ["nf-rf", "oracle-rf", "oracle-nf"]
-    flipped = build_summary(HEADER, ("nf", "rf"), ROWS)
+    flipped = build_summary(HEADER, ("nf", "rf"), rows)
     assert list(flipped["paired"]) == ["rf-nf"]
     assert flipped["paired"]["rf-nf"]["delta_spl"] == pytest.approx(-s["paired"]["nf-rf"]["delta_spl"])
 
 
-def test_paired_deltas_use_the_common_episodes() -> None:
-    p = paired_summary(("rf", "nf", "oracle"), ROWS)
+def test_paired_deltas_use_the_common_episodes(rows: list[EpisodeRow]) -> None:
+    p = paired_summary(("rf", "nf", "oracle"), rows)
     # nf - rf per episode: 0.5, 0.5, 0.0 -> mean 1/3
     assert p["nf-rf"]["delta_spl"] == pytest.approx(1 / 3)
     assert p["nf-rf"]["n"] == 3
@@ -87,20 +94,20 @@ def test_paired_deltas_use_the_common_episodes() -> None:
     assert p["oracle-nf"]["delta_spl"] == pytest.approx(0.25)
 
 
-def test_identical_planners_have_zero_delta() -> None:
-    rows = [dict(r, planner="a") for r in ROWS if r["planner"] == "rf"] + [dict(r, planner="b") for r in ROWS if r["planner"] == "rf"]
-    p = paired_summary(("a", "b"), rows)
+def test_identical_planners_have_zero_delta(rows: list[EpisodeRow]) -> None:
+    rf = [r for r in rows if r.planner == "rf"]
+    p = paired_summary(("a", "b"), [replace(r, planner="a") for r in rf] + [replace(r, planner="b") for r in rf])
     assert p["b-a"]["delta_spl"] == 0.0 and p["b-a"]["ci95"] == [0.0, 0.0]
 
 
-def test_summary_is_a_pure_function_of_the_rows() -> None:
-    a = build_summary(HEADER, ("rf", "nf", "oracle"), ROWS)
-    b = build_summary(HEADER, ("rf", "nf", "oracle"), list(reversed(ROWS)))
+def test_summary_is_a_pure_function_of_the_rows(rows: list[EpisodeRow]) -> None:
+    a = build_summary(HEADER, ("rf", "nf", "oracle"), rows)
+    b = build_summary(HEADER, ("rf", "nf", "oracle"), list(reversed(rows)))
     assert a == b
 
 
-def test_a_planner_without_rows() -> None:
-    s = build_summary(HEADER, ("rf", "ghost"), ROWS)
+def test_a_planner_without_rows(rows: list[EpisodeRow]) -> None:
+    s = build_summary(HEADER, ("rf", "ghost"), rows)
     g = s["planners"]["ghost"]
     assert g["n"] == 0
     assert np.isnan(g["spl"]) and np.isnan(g["decision_ms_median"])

@@ -2,17 +2,19 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 from PIL import Image
 
 from alcon.cli import main
 from alcon.errors import AlconError
-from alcon.viz import render
-from alcon.planners.registry import PLANNER_NAMES
 from alcon.eval.runner import RunConfig, episode_spec, run_episode, scene_for
+from alcon.planners.registry import PLANNER_NAMES
 from alcon.planning.decision import Decision
 from alcon.sim.simulation import Simulation
+from alcon.viz import render
 
 HOME = "procedural:0"
 
@@ -28,14 +30,12 @@ def test_gif_has_one_frame_per_decision_plus_the_end(episode, tmp_path):
     out = tmp_path / "ep.gif"
     result = render.render_episode(config, spec, "nf", out)
     assert result.path == out and out.is_file()
-    assert result.frames == result.row["decisions"] + 1
+    assert result.frames == result.row.decisions + 1
     with Image.open(out) as gif:
         assert gif.format == "GIF" and gif.n_frames == result.frames
     # The rendered episode is the benchmark's: same row as a plain run (but the wall clock).
     plain = run_episode(config, spec, "nf")
-    assert {k: v for k, v in result.row.items() if k != "decision_ms_median"} == {
-        k: v for k, v in plain.items() if k != "decision_ms_median"
-    }
+    assert replace(result.row, decision_ms_median=0.0) == replace(plain, decision_ms_median=0.0)
     assert [p.name for p in tmp_path.iterdir()] == ["ep.gif"]  # no temporary file left
 
 
@@ -52,8 +52,8 @@ def test_png_is_the_final_frame(episode, tmp_path):
 def test_frames_have_one_size_and_show_the_layers(episode):
     config, spec = episode
     states, row = render.record_episode(config, spec, "rf")
-    assert len(states) == row["decisions"] + 1
-    assert [s.decision for s in states] == list(range(row["decisions"] + 1))
+    assert len(states) == row.decisions + 1
+    assert [s.decision for s in states] == list(range(row.decisions + 1))
     assert states[-1].final and states[-1].subgoal is None and not any(s.final for s in states[:-1])
     scene = scene_for(spec.workspace, config.furnish_seed)
     prior = spec.prior(scene)
@@ -64,7 +64,7 @@ def test_frames_have_one_size_and_show_the_layers(episode):
     assert render.PATH in colours and render.KNOWN_OCCUPIED in colours and render.PRIOR in colours
     assert render.TARGET in colours and render.ROBOT in colours
     assert render.FRONTIER in {tuple(c) for c in first.reshape(-1, 3)}
-    assert "rf | decision" in canvas.title(states[-1]) and ("success" in canvas.title(states[-1])) == bool(row["success"])
+    assert "rf | decision" in canvas.title(states[-1]) and ("success" in canvas.title(states[-1])) == bool(row.success)
 
 
 def test_cell_to_pixel_puts_the_robot_where_it_is(episode):
@@ -78,32 +78,31 @@ def test_cell_to_pixel_puts_the_robot_where_it_is(episode):
     assert canvas.world_px(centre) == pytest.approx(canvas.cell_px((3, 4)))
 
 
-def test_score_overlay_from_the_planner(episode):
+def test_score_overlay_is_cropped_and_drawn(episode):
     config, spec = episode
     scene = scene_for(spec.workspace, config.furnish_seed)
     sim = Simulation(scene, spec, config.episode, np.random.default_rng(0))
     sim.scan()
     decision = Decision(sim.observation())
-    shape = scene.grid.shape
-
-    class WithArray:
-        score_map = np.full(shape, 200, np.uint8)
-
-    class WithMethod:
-        def score_map(self, d):
-            return np.full(d.cells.shape, 255, np.uint8)  # the decision's window
-
-    class Without:
-        pass
-
-    assert (render._score_of(WithArray(), decision, shape) == 200).all()
-    full = render._score_of(WithMethod(), decision, shape)
-    assert full.shape == shape and full.max() == 255 and full.min() == 0
-    assert render._score_of(Without(), decision, shape) is None
+    score = np.zeros(scene.grid.shape, np.uint8)
+    score[sim.cell] = 200  # the robot's cell is inside the known window
+    hot_state = render.snapshot(sim, decision, None, score=score)
+    assert hot_state.score is not None and hot_state.score.shape == hot_state.internal.shape
+    r0, c0 = hot_state.offset
+    assert hot_state.score[sim.cell[0] - r0, sim.cell[1] - c0] == 200 and int(hot_state.score.sum()) == 200
     canvas = render.EpisodeCanvas(scene, spec, sim.prior, "x")
     plain = canvas.draw(render.snapshot(sim, decision, None))
-    hot = canvas.draw(render.snapshot(sim, decision, None, score=full))
-    assert not np.array_equal(plain, hot)
+    assert not np.array_equal(plain, canvas.draw(hot_state))
+
+
+def test_frames_carry_the_planners_declared_score_map(episode):
+    config, spec = episode
+    states, _ = render.record_episode(config, spec, "rf")
+    assert all(s.score is None for s in states)  # the random-frontier planner has none
+    pytest.importorskip("sentence_transformers")  # TFP's label similarities
+    states, _ = render.record_episode(config, spec, "tfp")
+    assert all(s.score is not None and s.score.shape == s.internal.shape for s in states)
+    assert max(int(s.score.max()) for s in states) > 0
 
 
 def test_write_frames_refuses_other_formats(tmp_path):
@@ -134,80 +133,12 @@ def test_cli_render(tmp_path, capsys):
 )
 def test_cli_render_errors_are_one_line_exit_2(tmp_path, capsys, args, message):
     base = {"--workspace": HOME, "--planner": "rf", "--seed": "0", "--out": str(tmp_path / "r.gif")}
-    for k, v in zip(args[::2], args[1::2]):
+    for k, v in zip(args[::2], args[1::2], strict=True):
         base[k] = v.format(tmp=tmp_path)
     argv = ["render"] + [x for kv in base.items() for x in kv]
     assert main(argv) == 2
     err = capsys.readouterr().err.strip()
     assert message in err and len(err.splitlines()) == 1
-
-
-# ----------------------------------------------------------------------------------------- benchmark figures
-
-
-def _rows():
-    rows = []
-    for planner, base in (("rf", 0.2), ("nf", 0.5)):
-        for i, k in enumerate([0.6, 0.9, 1.5, 3.0, 3.9, 5.0, 6.0, 0.3]):
-            rows.append({"episode": i, "planner": planner, "k_m": k, "spl": base + 0.01 * i})
-    return rows
-
-
-def _summary():
-    from alcon.eval.summary import build_summary
-
-    header = {"episodes": 8, "workspaces": ["procedural:0"], "budget": {"decisions": 60, "path_m": 150.0}, "prior_failure_rate": 0.0}
-    rows = [dict(r, success=1, soft_spl=r["spl"], dtg_m=0.0, path_m=10.0, decisions=5, decision_ms_median=1.0) for r in _rows()]
-    return build_summary(header, ("rf", "nf"), rows), rows
-
-
-def test_k_bins_group_episodes_by_k():
-    pytest.importorskip("matplotlib")
-    from alcon.eval.figures import k_bin_table
-
-    table = k_bin_table(("rf", "nf"), _rows())
-    assert [c["n"] for c in table["rf"]] == [2, 1, 2, 2]  # 0.3 m is outside; 6.0 m falls in the closed last bin
-    assert table["nf"][0]["spl"] == pytest.approx(0.505)
-    assert table["rf"][0]["ci_lo"] <= table["rf"][0]["spl"] <= table["rf"][0]["ci_hi"]
-
-
-def test_the_spl_axis_fits_the_bands():
-    from alcon.eval.figures import band_ylim
-
-    # Bands between 0.30 and 0.41 give an axis from 0.25 to 0.46; NaN (an empty bin) is ignored.
-    lo, hi = band_ylim([np.array([0.30, np.nan]), np.array([0.41, 0.35])])
-    assert (lo, hi) == (pytest.approx(0.25), pytest.approx(0.46))
-    # Clipped to [0, 1.05]; nothing finite falls back to the whole range.
-    assert band_ylim([np.array([0.02, 1.03])]) == (0.0, 1.05)
-    assert band_ylim([np.array([np.nan])]) == (0.0, 1.05)
-
-
-def test_benchmark_figures_are_written(tmp_path):
-    pytest.importorskip("matplotlib")
-    from alcon.eval.figures import write_benchmark_figures
-
-    summary, rows = _summary()
-    figures = write_benchmark_figures(tmp_path, summary, rows)
-    assert [name for _, name in figures] == ["spl_bar.png", "spl_vs_k.png"]
-    for _, name in figures:
-        with Image.open(tmp_path / name) as im:
-            assert im.format == "PNG" and im.size[0] > 300
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["spl_bar.png", "spl_vs_k.png"]
-
-
-def test_figures_without_matplotlib_raise_import_error_for_the_report(monkeypatch, tmp_path):
-    from alcon.eval import figures, report
-
-    def missing(module, extra):
-        raise AlconError(f"this feature needs the optional dependency '{module}'; install it with: pip install 'alcon[{extra}]'")
-
-    monkeypatch.setattr(figures, "require", missing)
-    summary, rows = _summary()
-    with pytest.raises(ImportError, match=r"alcon\[viz\]"):
-        figures.write_benchmark_figures(tmp_path, summary, rows)
-    summary.update(alcon_version="0", seed=0, k_range_m=[0.5, 6.0], n_targets=1, rf_decisions=5)
-    text = report.write_report(tmp_path, summary, rows).read_text()
-    assert "png" not in text and "| rf |" in text
 
 
 @pytest.mark.slow
@@ -217,5 +148,4 @@ def test_rendering_does_not_change_the_episode(episode, tmp_path, planner):
     config, spec = episode
     result = render.render_episode(config, spec, planner, tmp_path / "ep.png")
     plain = run_episode(config, spec, planner)
-    drop = lambda row: {k: v for k, v in row.items() if k != "decision_ms_median"}  # noqa: E731
-    assert drop(result.row) == drop(plain)
+    assert replace(result.row, decision_ms_median=0.0) == replace(plain, decision_ms_median=0.0)

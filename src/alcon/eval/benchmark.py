@@ -23,9 +23,10 @@ import alcon
 from alcon._io import atomic_write_text, ensure_writable_dir
 from alcon.errors import AlconError
 from alcon.eval.report import write_report
+from alcon.eval.rows import EpisodeRow
 from alcon.eval.runner import RunConfig, episode_spec, run_episode
 from alcon.eval.store import EpisodeStore
-from alcon.eval.summary import build_summary
+from alcon.eval.summary import Summary, SummaryHeader, build_summary
 
 Job = tuple[int, tuple[str, ...]]
 
@@ -54,7 +55,7 @@ class BenchmarkConfig:
     """Show a tqdm progress bar."""
 
 
-def run_job(run: RunConfig, job: Job) -> tuple[int, list[dict[str, object]]]:
+def run_job(run: RunConfig, job: Job) -> tuple[int, list[EpisodeRow]]:
     """Sample episode ``job[0]`` and run each planner of ``job[1]`` on it."""
     episode, planners = job
     with warnings.catch_warnings():
@@ -87,12 +88,12 @@ def _fingerprint(config: BenchmarkConfig) -> str:
     return json.dumps({"run": run, "planners": config.planners, "episodes": config.episodes}, sort_keys=True)
 
 
-def _serial(run: RunConfig, jobs: Sequence[Job]) -> Iterator[tuple[int, list[dict[str, object]]]]:
+def _serial(run: RunConfig, jobs: Sequence[Job]) -> Iterator[tuple[int, list[EpisodeRow]]]:
     for job in jobs:
         yield run_job(run, job)
 
 
-def _process(run: RunConfig, jobs: Sequence[Job], workers: int) -> Iterator[tuple[int, list[dict[str, object]]]]:
+def _process(run: RunConfig, jobs: Sequence[Job], workers: int) -> Iterator[tuple[int, list[EpisodeRow]]]:
     # spawn: safe with torch and threads; workers cache scenes, so start-up is paid once.
     ctx = multiprocessing.get_context("spawn")
     pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx)
@@ -117,7 +118,7 @@ def _jobs(config: BenchmarkConfig, store: EpisodeStore) -> list[Job]:
     return jobs
 
 
-def run_benchmark(config: BenchmarkConfig) -> dict[str, object]:
+def run_benchmark(config: BenchmarkConfig) -> Summary:
     """Run (or resume) the benchmark, write its outputs, and return the summary."""
     out = ensure_writable_dir(config.out)
     db_path = out / "episodes.sqlite"
@@ -164,11 +165,11 @@ def run_benchmark(config: BenchmarkConfig) -> dict[str, object]:
     if skipped:
         warnings.warn(f"{len(skipped)} episode(s) had no solvable start/target and were skipped", stacklevel=2)
     ep = config.run.episode
-    header = {
+    header: SummaryHeader = {
         "alcon_version": alcon.__version__,
         "seed": config.run.seed,
         "episodes": config.episodes,
-        "budget": ep.budget,
+        "budget": {"decisions": ep.max_decisions, "path_m": ep.max_path_m},
         "workspaces": list(config.run.workspaces),
         "k_range_m": [ep.k_min_m, ep.k_max_m],
         "prior_failure_rate": ep.prior_failure_rate,

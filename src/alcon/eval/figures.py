@@ -1,16 +1,18 @@
 """The benchmark's PNG figures for ``report.md`` (SPEC §13, §11 "SPL-vs-K curve").
 
 - ``spl_bar.png``: mean SPL per planner, with the 95% bootstrap CI of ``summary.json`` as whiskers.
-- ``spl_vs_k.png``: mean SPL per planner in bins of the prior uncertainty K (0.5–1, 1–2, 2–4 and
-  4–6 m; an episode's K is that of its first candidate, ``k_m``), with a 95% percentile-bootstrap
-  band per planner and bin (:func:`alcon.eval.metrics.bootstrap_ci`, one fixed stream per planner
-  and bin, so the figure is a pure function of the rows). Episodes with K outside the bins are left
-  out; empty bins leave a gap.
+- ``spl_vs_k.png``: mean SPL per planner in bins of the prior uncertainty K (:func:`k_bins_m` of
+  the run's K range, ``k_range_m``: 0.5–1, 1–2, 2–4 and 4–6 m for the default 0.5–6 m; an episode's
+  K is that of its first candidate, ``k_m``), with a 95% percentile-bootstrap band per planner and
+  bin (:func:`alcon.eval.metrics.bootstrap_ci`, one fixed stream per planner and bin, so the figure
+  is a pure function of the rows). Episodes with K outside the bins are left out; empty bins leave
+  a gap.
 
 Matplotlib is used through its object API (``Figure`` + the Agg canvas), so no global backend is
 switched. Without the ``viz`` extra, :func:`write_benchmark_figures` raises :class:`ImportError`
 (with the install hint), which :func:`alcon.eval.report.write_report` takes as "no figures".
-Files are rendered in memory and written atomically.
+Files are rendered in memory and written atomically (:func:`save_png`, also used by
+:mod:`alcon.eval.study`).
 """
 
 from __future__ import annotations
@@ -29,10 +31,33 @@ from alcon._extras import require
 from alcon._io import atomic_write_bytes
 from alcon.errors import AlconError
 from alcon.eval.metrics import bootstrap_ci
+from alcon.eval.rows import EpisodeRow
+from alcon.eval.summary import Summary
 
-K_BINS_M: tuple[tuple[float, float], ...] = ((0.5, 1.0), (1.0, 2.0), (2.0, 4.0), (4.0, 6.0))
-"""Bins of K for ``spl_vs_k.png``: [lo, hi), the last one closed."""
 DPI: int = 120
+
+
+def k_bins_m(k_min_m: float, k_max_m: float) -> tuple[tuple[float, float], ...]:
+    """Bins of K over [k_min, k_max]: [lo, hi), the last one closed.
+
+    The edges are k_min, every power of two from 1 m (1, 2, 4, 8, ...) strictly between k_min and
+    k_max, and k_max; the default 0.5–6 m gives 0.5–1, 1–2, 2–4, 4–6. Then the first bin, and then
+    the last, is merged into its neighbour when it is narrower than half of it and there are more
+    than two bins, so that no sliver of the range (say 8–8.2 m) gets a bin of its own.
+    k_min = k_max gives the one bin [k, k].
+    """
+    edges = [float(k_min_m)]
+    e = 1.0
+    while e < k_max_m:
+        if e > k_min_m:
+            edges.append(e)
+        e *= 2.0
+    edges.append(float(k_max_m))
+    if len(edges) > 3 and edges[1] - edges[0] < (edges[2] - edges[1]) / 2:
+        del edges[1]
+    if len(edges) > 3 and edges[-1] - edges[-2] < (edges[-2] - edges[-3]) / 2:
+        del edges[-2]
+    return tuple(zip(edges[:-1], edges[1:], strict=True))
 
 
 def _matplotlib() -> tuple[Any, Any]:
@@ -49,7 +74,9 @@ def _stream(*key: str) -> np.random.Generator:
     return np.random.default_rng(zlib.crc32("|".join(key).encode()))
 
 
-def _save(fig: Any, canvas_cls: Any, path: Path) -> None:
+def save_png(fig: Any, path: Path) -> None:
+    """Render a matplotlib ``Figure`` on the Agg canvas and write it to ``path`` atomically."""
+    _, canvas_cls = _matplotlib()
     canvas_cls(fig)
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=DPI)
@@ -57,42 +84,39 @@ def _save(fig: Any, canvas_cls: Any, path: Path) -> None:
 
 
 def k_bin_table(
-    planners: Sequence[str], rows: Sequence[dict[str, object]], bins: Sequence[tuple[float, float]] = K_BINS_M
+    planners: Sequence[str], rows: Sequence[EpisodeRow], bins: Sequence[tuple[float, float]]
 ) -> dict[str, list[dict[str, float]]]:
-    """Per planner, per K bin: ``n``, mean ``spl`` and its 95% CI ``lo``/``hi`` (NaN when empty)."""
+    """Per planner, per K bin: ``lo_m``/``hi_m``, ``n``, mean ``spl`` and its 95% CI ``ci_lo``/``ci_hi``
+    (NaN when empty)."""
     out: dict[str, list[dict[str, float]]] = {}
     last = len(bins) - 1
     for p in planners:
-        mine = [r for r in rows if r["planner"] == p]
-        k = np.array([float(r["k_m"]) for r in mine], dtype=float)  # type: ignore[arg-type]
-        spl = np.array([float(r["spl"]) for r in mine], dtype=float)  # type: ignore[arg-type]
+        mine = [r for r in rows if r.planner == p]
+        k = np.array([r.k_m for r in mine], dtype=float)
+        spl = np.array([r.spl for r in mine], dtype=float)
         cells = []
         for i, (lo, hi) in enumerate(bins):
             sel = (k >= lo) & ((k <= hi) if i == last else (k < hi))
             values = spl[sel]
             ci = bootstrap_ci(values, _stream("spl_vs_k", p, f"{lo:g}-{hi:g}"))
-            cells.append(
-                {"lo_m": lo, "hi_m": hi, "n": float(len(values)), "spl": float(values.mean()) if len(values) else math.nan, "ci_lo": ci[0], "ci_hi": ci[1]}
-            )
+            mean = float(values.mean()) if len(values) else math.nan
+            cells.append({"lo_m": lo, "hi_m": hi, "n": float(len(values)), "spl": mean, "ci_lo": ci[0], "ci_hi": ci[1]})
         out[p] = cells
     return out
 
 
-def _caption(summary: dict[str, object]) -> str:
-    budget = summary.get("budget", {})
-    n = summary.get("episodes", "?")
-    ws = len(summary.get("workspaces", []) or [])  # type: ignore[arg-type]
-    rate = summary.get("prior_failure_rate", 0.0)
-    text = f"{n} episodes on {ws} workspace(s), prior failure rate {rate}"
-    if isinstance(budget, dict) and budget:
-        text += f"; budget {budget.get('decisions')} decisions or {budget.get('path_m')} m"
-    return text
+def _caption(summary: Summary) -> str:
+    budget = summary["budget"]
+    return (
+        f"{summary['episodes']} episodes on {len(summary['workspaces'])} workspace(s), prior failure rate "
+        f"{summary['prior_failure_rate']}; budget {budget['decisions']} decisions or {budget['path_m']} m"
+    )
 
 
-def spl_bar(out: Path, summary: dict[str, object]) -> Path:
+def spl_bar(out: Path, summary: Summary) -> Path:
     """``spl_bar.png``: SPL per planner with 95% CI whiskers."""
-    figure_cls, canvas_cls = _matplotlib()
-    planners: dict[str, dict[str, Any]] = summary["planners"]  # type: ignore[assignment]
+    figure_cls, _ = _matplotlib()
+    planners = summary["planners"]
     names = list(planners)
     spl = np.array([float(planners[p]["spl"]) for p in names], dtype=float)
     ci = np.array([[float(v) for v in planners[p]["spl_ci95"]] for p in names], dtype=float).reshape(-1, 2)
@@ -104,7 +128,7 @@ def spl_bar(out: Path, summary: dict[str, object]) -> Path:
     upper = np.where(np.isfinite(ci[:, 1]), np.maximum(ci[:, 1] - heights, 0.0), 0.0)
     ax.bar(x, heights, color="#4C72B0", width=0.6)
     ax.errorbar(x, heights, yerr=np.vstack([lower, upper]), fmt="none", ecolor="black", capsize=4, linewidth=1)
-    for xi, h, up, n in zip(x, heights, upper, (planners[p].get("n", 0) for p in names)):
+    for xi, h, up, n in zip(x, heights, upper, (planners[p]["n"] for p in names), strict=True):
         ax.text(xi, h + up + 0.01, f"{h:.2f} (n={n})", ha="center", va="bottom", fontsize=7)
     ax.set_xticks(x, names)
     ax.set_ylabel("SPL")
@@ -114,7 +138,7 @@ def spl_bar(out: Path, summary: dict[str, object]) -> Path:
     fig.text(0.5, 0.01, _caption(summary), ha="center", fontsize=7, color="#555555")
     fig.tight_layout(rect=(0, 0.04, 1, 1))
     path = out / "spl_bar.png"
-    _save(fig, canvas_cls, path)
+    save_png(fig, path)
     return path
 
 
@@ -128,14 +152,15 @@ def band_ylim(bands: Sequence[NDArray[np.float64]], margin: float = 0.05) -> tup
     return max(0.0, float(finite.min()) - margin), min(1.05, float(finite.max()) + margin)
 
 
-def spl_vs_k(out: Path, summary: dict[str, object], rows: Sequence[dict[str, object]]) -> Path:
-    """``spl_vs_k.png``: SPL against K, one line and CI band per planner."""
-    figure_cls, canvas_cls = _matplotlib()
-    names = list(summary["planners"])  # type: ignore[arg-type]
-    table = k_bin_table(names, rows)
+def spl_vs_k(out: Path, summary: Summary, rows: Sequence[EpisodeRow]) -> Path:
+    """``spl_vs_k.png``: SPL against K in the bins of the summary's K range, one line and CI band per planner."""
+    figure_cls, _ = _matplotlib()
+    names = list(summary["planners"])
+    bins = k_bins_m(*summary["k_range_m"])
+    table = k_bin_table(names, rows, bins)
     fig = figure_cls(figsize=(7.5, 3.8))
     ax = fig.add_subplot()
-    x = np.arange(len(K_BINS_M))
+    x = np.arange(len(bins))
     bands: list[NDArray[np.float64]] = []
     cmap = ["#4C72B0", "#DD8452", "#55A868", "#C44E52", "#8172B3", "#937860", "#DA8BC3", "#8C8C8C", "#CCB974", "#64B5CD"]
     for i, p in enumerate(names):
@@ -147,8 +172,8 @@ def spl_vs_k(out: Path, summary: dict[str, object], rows: Sequence[dict[str, obj
         ax.plot(x, mean, marker="o", color=colour, label=p, linewidth=1.5)
         ax.fill_between(x, lo, hi, color=colour, alpha=0.15, linewidth=0)
         bands += [lo, hi]
-    counts = [int(max(c["n"] for c in (table[p][j] for p in names))) if names else 0 for j in range(len(K_BINS_M))]
-    ax.set_xticks(x, [f"{lo:g}–{hi:g}\nn={n}" for (lo, hi), n in zip(K_BINS_M, counts)])
+    counts = [int(max(c["n"] for c in (table[p][j] for p in names))) if names else 0 for j in range(len(bins))]
+    ax.set_xticks(x, [f"{lo:g}–{hi:g}\nn={n}" for (lo, hi), n in zip(bins, counts, strict=True)])
     ax.set_xlabel("prior uncertainty K (m)")
     ax.set_ylabel("SPL")
     ax.set_ylim(*band_ylim(bands))
@@ -159,11 +184,11 @@ def spl_vs_k(out: Path, summary: dict[str, object], rows: Sequence[dict[str, obj
     fig.text(0.5, 0.01, _caption(summary), ha="center", fontsize=7, color="#555555")
     fig.tight_layout(rect=(0, 0.04, 1, 1))
     path = out / "spl_vs_k.png"
-    _save(fig, canvas_cls, path)
+    save_png(fig, path)
     return path
 
 
-def write_benchmark_figures(out: Path, summary: dict[str, object], rows: list[dict[str, object]]) -> list[tuple[str, str]]:
+def write_benchmark_figures(out: Path, summary: Summary, rows: Sequence[EpisodeRow]) -> list[tuple[str, str]]:
     """Write the figures into ``out``; return ``(title, file name)`` pairs for ``report.md``."""
     out = Path(out)
     spl_bar(out, summary)

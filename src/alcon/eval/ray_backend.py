@@ -28,6 +28,7 @@ from typing import Any
 
 from alcon._extras import require
 from alcon.errors import AlconError
+from alcon.eval.rows import EpisodeRow
 from alcon.eval.runner import RunConfig
 
 Job = tuple[int, tuple[str, ...]]
@@ -36,7 +37,7 @@ IN_FLIGHT_PER_WORKER: int = 2
 """Tasks in flight per worker: enough to keep every worker busy while results are written."""
 
 
-def _task(run: RunConfig, job: Job, cwd: str | None) -> tuple[int, list[dict[str, object]]]:
+def _task(run: RunConfig, job: Job, cwd: str | None) -> tuple[int, list[EpisodeRow]]:
     """Body of one Ray task (a module-level function, so workers import it by name)."""
     if cwd is not None and os.getcwd() != cwd and os.path.isdir(cwd):
         os.chdir(cwd)  # relative workspace paths mean what they mean in the driver
@@ -72,7 +73,7 @@ def cluster_cpus(ray: Any) -> int:
 
 def run_ray(
     run: RunConfig, jobs: Sequence[Job], workers: int, address: str | None
-) -> Iterator[tuple[int, list[dict[str, object]]]]:
+) -> Iterator[tuple[int, list[EpisodeRow]]]:
     """Run ``jobs`` as Ray tasks; yield ``(episode, rows)`` in completion order."""
     if workers < 1:
         raise AlconError(f"--workers must be >= 1, got {workers}")

@@ -6,15 +6,17 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from alcon._io import atomic_write_text
+from alcon.eval.rows import EpisodeRow
+from alcon.eval.summary import Summary
 
 
-def results_table(summary: dict[str, object]) -> str:
+def results_table(summary: Summary) -> str:
     """A Markdown table of every planner's metrics."""
     lines = [
         "| planner | n | SPL | SPL 95% CI | success | SoftSPL | DTG (m) | path (m) | decisions | decision ms (median) |",
         "|---|---|---|---|---|---|---|---|---|---|",
     ]
-    for name, s in summary["planners"].items():  # type: ignore[union-attr]
+    for name, s in summary["planners"].items():
         lo, hi = s["spl_ci95"]
         lines.append(
             f"| {name} | {s['n']} | {s['spl']:.3f} | [{lo:.3f}, {hi:.3f}] | {s['success_rate']:.3f} | "
@@ -23,20 +25,21 @@ def results_table(summary: dict[str, object]) -> str:
     return "\n".join(lines)
 
 
-def paired_table(summary: dict[str, object]) -> str:
+def paired_table(summary: Summary) -> str:
+    """A Markdown table of every pair's paired SPL difference."""
     lines = ["| pair | ΔSPL | paired 95% CI | n |", "|---|---|---|---|"]
-    for key, p in summary["paired"].items():  # type: ignore[union-attr]
+    for key, p in summary["paired"].items():
         lo, hi = p["ci95"]
         lines.append(f"| {key} | {p['delta_spl']:+.3f} | [{lo:+.3f}, {hi:+.3f}] | {p['n']} |")
     return "\n".join(lines)
 
 
-def write_report(out: Path, summary: dict[str, object], rows: Sequence[dict[str, object]]) -> Path:
+def write_report(out: Path, summary: Summary, rows: Sequence[EpisodeRow]) -> Path:
     """Write ``report.md`` (and figures, when matplotlib is installed) into ``out``."""
     budget = summary["budget"]
-    k_lo, k_hi = summary["k_range_m"]  # type: ignore[misc]
-    n_ws = len(summary["workspaces"])  # type: ignore[arg-type]
-    figures = []
+    k_lo, k_hi = summary["k_range_m"]
+    n_ws = len(summary["workspaces"])
+    figures: list[tuple[str, str]] = []
     try:
         from alcon.eval.figures import write_benchmark_figures
 
@@ -49,7 +52,7 @@ def write_report(out: Path, summary: dict[str, object], rows: Sequence[dict[str,
         f"alcon {summary['alcon_version']}, seed {summary['seed']}, {summary['episodes']} episodes on {n_ws} workspace(s), "
         f"K ~ U[{k_lo}, {k_hi}] m, prior failure rate {summary['prior_failure_rate']}, {summary['n_targets']} target(s) per episode.",
         "",
-        f"**Budget:** at most {budget['decisions']} subgoal decisions or {budget['path_m']} m of path per episode; "  # type: ignore[index]
+        f"**Budget:** at most {budget['decisions']} subgoal decisions or {budget['path_m']} m of path per episode; "
         f"the first {summary['rf_decisions']} decisions use RF for every planner.",
         "",
         "## Results",

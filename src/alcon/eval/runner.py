@@ -16,6 +16,7 @@ from functools import lru_cache
 import numpy as np
 
 from alcon.eval.metrics import soft_spl, spl
+from alcon.eval.rows import EpisodeRow
 from alcon.planners.base import Planner
 from alcon.planners.episode import Trace, run_protocol
 from alcon.planners.registry import PlannerSource, make_planner
@@ -62,11 +63,12 @@ def episode_spec(config: RunConfig, episode: int) -> EpisodeSpec | None:
 
 def run_episode(
     config: RunConfig, spec: EpisodeSpec, planner: PlannerSource, trace: Trace | None = None
-) -> dict[str, object]:
+) -> EpisodeRow:
     """Run one planner on one episode; return its ``episodes.sqlite`` row.
 
     ``planner`` is a registered name, a fresh :class:`Planner`, or a factory of the episode's
-    truth. The protocol is :func:`alcon.planners.episode.run_protocol`'s.
+    truth. The protocol is :func:`alcon.planners.episode.run_protocol`'s; ``trace`` sees each
+    :class:`~alcon.planners.episode.Step`.
     """
     scene = scene_for(spec.workspace, config.furnish_seed)
     sim = Simulation(scene, spec, config.episode, np.random.default_rng([spec.seed, spec.episode, 1]))
@@ -83,38 +85,38 @@ def run_episode(
 
 def episode_row(
     spec: EpisodeSpec, planner: str, sim: Simulation, dtg_m: float, times_ms: Sequence[float], furnish_seed: int | None
-) -> dict[str, object]:
+) -> EpisodeRow:
     """The row of SPEC §13. With ``furnish_seed``, ``open_workspace(workspace, furnish_seed)`` rebuilds
     the furnished map, from which l is recomputed exactly."""
     t0 = spec.targets[0]
-    return {
-        "episode": spec.episode,
-        "planner": planner,
-        "workspace": spec.workspace,
-        "seed": spec.seed,
-        "start_x": spec.start_xy[0],
-        "start_y": spec.start_xy[1],
-        "start_yaw": spec.start_yaw,
-        "target_id": t0.object_id,
-        "target_label": t0.label,
-        "target_x": t0.target_xy[0],
-        "target_y": t0.target_xy[1],
-        "target_size_x": t0.target_size_xy[0],
-        "target_size_y": t0.target_size_xy[1],
-        "furnish_seed": None if spec.workspace.startswith("procedural:") else furnish_seed,
-        "pvp_x": t0.pvp_xy[0],
-        "pvp_y": t0.pvp_xy[1],
-        "k_m": t0.k_m,
-        "pred_x": t0.pred_xy[0],
-        "pred_y": t0.pred_xy[1],
-        "prior_failed": int(any(t.prior_failed for t in spec.targets)),
-        "n_targets": len(spec.targets),
-        "shortest_m": spec.shortest_m,
-        "path_m": sim.path_m,
-        "success": int(sim.success),
-        "spl": spl(sim.success, spec.shortest_m, sim.path_m),
-        "soft_spl": soft_spl(dtg_m, spec.shortest_m, sim.path_m),
-        "dtg_m": dtg_m,
-        "decisions": sim.decisions,
-        "decision_ms_median": statistics.median(times_ms) if times_ms else 0.0,
-    }
+    return EpisodeRow(
+        episode=spec.episode,
+        planner=planner,
+        workspace=spec.workspace,
+        seed=spec.seed,
+        start_x=spec.start_xy[0],
+        start_y=spec.start_xy[1],
+        start_yaw=spec.start_yaw,
+        target_id=t0.object_id,
+        target_label=t0.label,
+        target_x=t0.target_xy[0],
+        target_y=t0.target_xy[1],
+        target_size_x=t0.target_size_xy[0],
+        target_size_y=t0.target_size_xy[1],
+        furnish_seed=None if spec.workspace.startswith("procedural:") else furnish_seed,
+        pvp_x=t0.pvp_xy[0],
+        pvp_y=t0.pvp_xy[1],
+        k_m=t0.k_m,
+        pred_x=t0.pred_xy[0],
+        pred_y=t0.pred_xy[1],
+        prior_failed=int(any(t.prior_failed for t in spec.targets)),
+        n_targets=len(spec.targets),
+        shortest_m=spec.shortest_m,
+        path_m=sim.path_m,
+        success=int(sim.success),
+        spl=spl(sim.success, spec.shortest_m, sim.path_m),
+        soft_spl=soft_spl(dtg_m, spec.shortest_m, sim.path_m),
+        dtg_m=dtg_m,
+        decisions=sim.decisions,
+        decision_ms_median=statistics.median(times_ms) if times_ms else 0.0,
+    )

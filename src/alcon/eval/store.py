@@ -17,38 +17,10 @@ from collections.abc import Iterable
 from pathlib import Path
 
 from alcon.errors import AlconError
+from alcon.eval.rows import EpisodeRow, sql_columns
 
-COLUMNS: tuple[tuple[str, str], ...] = (
-    ("episode", "INTEGER NOT NULL"),
-    ("planner", "TEXT NOT NULL"),
-    ("workspace", "TEXT NOT NULL"),
-    ("seed", "INTEGER NOT NULL"),
-    ("start_x", "REAL"),
-    ("start_y", "REAL"),
-    ("start_yaw", "REAL"),
-    ("target_id", "INTEGER"),
-    ("target_label", "TEXT"),
-    ("target_x", "REAL"),
-    ("target_y", "REAL"),
-    ("target_size_x", "REAL"),
-    ("target_size_y", "REAL"),
-    ("furnish_seed", "INTEGER"),
-    ("pvp_x", "REAL"),
-    ("pvp_y", "REAL"),
-    ("k_m", "REAL"),
-    ("pred_x", "REAL"),
-    ("pred_y", "REAL"),
-    ("prior_failed", "INTEGER"),
-    ("n_targets", "INTEGER"),
-    ("shortest_m", "REAL"),
-    ("path_m", "REAL"),
-    ("success", "INTEGER"),
-    ("spl", "REAL"),
-    ("soft_spl", "REAL"),
-    ("dtg_m", "REAL"),
-    ("decisions", "INTEGER"),
-    ("decision_ms_median", "REAL"),
-)
+COLUMNS: tuple[tuple[str, str], ...] = sql_columns()
+"""``(name, SQL type)`` of the ``episodes`` table: the fields of :class:`EpisodeRow`."""
 NAMES = tuple(name for name, _ in COLUMNS)
 
 
@@ -89,21 +61,23 @@ class EpisodeStore:
                 self.path,
             )
 
-    def add(self, rows: Iterable[dict[str, object]]) -> None:
+    def add(self, rows: Iterable[EpisodeRow]) -> None:
         """Insert rows and commit at once (a row already present is kept as it is)."""
         marks = ", ".join("?" for _ in NAMES)
         self._db.executemany(
             f"INSERT OR IGNORE INTO episodes ({', '.join(NAMES)}) VALUES ({marks})",
-            [tuple(r[n] for n in NAMES) for r in rows],
+            [tuple(getattr(r, n) for n in NAMES) for r in rows],
         )
         self._db.commit()
 
     def done(self) -> set[tuple[int, str]]:
+        """The (episode, planner) pairs stored."""
         return {(int(e), str(p)) for e, p in self._db.execute("SELECT episode, planner FROM episodes")}
 
-    def rows(self) -> list[dict[str, object]]:
+    def rows(self) -> list[EpisodeRow]:
+        """Every row, by episode and planner."""
         cur = self._db.execute(f"SELECT {', '.join(NAMES)} FROM episodes ORDER BY episode, planner")
-        return [dict(zip(NAMES, r)) for r in cur]
+        return [EpisodeRow(**dict(zip(NAMES, r, strict=True))) for r in cur]
 
     def get_meta(self, key: str) -> str | None:
         row = self._db.execute("SELECT value FROM run WHERE key = ?", (key,)).fetchone()

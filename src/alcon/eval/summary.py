@@ -2,6 +2,11 @@
 
 Everything here is a pure function of the rows, so a resumed run and an uninterrupted one give
 the same summary (up to the wall-clock field ``decision_ms_median``).
+
+The TypedDicts below describe ``summary.json`` exactly as :func:`alcon.eval.benchmark.run_benchmark`
+writes it: SPEC §13's keys plus ``n_targets``, ``rf_decisions``, ``furnish``, ``skipped_episodes``
+in the header and ``n`` per pair. In memory an undefined metric (a planner without episodes) is
+NaN; the file has ``null`` there.
 """
 
 from __future__ import annotations
@@ -10,10 +15,75 @@ import itertools
 import statistics
 import zlib
 from collections.abc import Sequence
+from typing import TypedDict
 
 import numpy as np
 
 from alcon.eval.metrics import bootstrap_ci, paired_delta
+from alcon.eval.rows import EpisodeRow
+
+
+class Budget(TypedDict):
+    """The per-episode budget."""
+
+    decisions: int
+    path_m: float
+
+
+class Furnish(TypedDict):
+    """Whether real maps were furnished, and with which seed."""
+
+    enabled: bool
+    seed: int | None
+
+
+class SummaryHeader(TypedDict):
+    """The run's settings: everything of ``summary.json`` but the results."""
+
+    alcon_version: str
+    seed: int
+    episodes: int
+    budget: Budget
+    workspaces: list[str]
+    k_range_m: list[float]
+    """[k_min, k_max] of K ~ U[k_min, k_max]."""
+    prior_failure_rate: float
+    n_targets: int
+    rf_decisions: int
+    furnish: Furnish
+    skipped_episodes: int
+
+
+class PlannerSummary(TypedDict):
+    """One planner's means over its episodes."""
+
+    n: int
+    spl: float
+    spl_ci95: list[float]
+    """[lo, hi] of the percentile bootstrap."""
+    success_rate: float
+    soft_spl: float
+    dtg_m: float
+    path_m: float
+    decisions: float
+    decision_ms_median: float
+    """Median over episodes of each episode's median decision time."""
+
+
+class PairedSummary(TypedDict):
+    """``a-b``: mean SPL difference on the episodes both planners ran."""
+
+    delta_spl: float
+    ci95: list[float]
+    """[lo, hi] of the paired bootstrap."""
+    n: int
+
+
+class Summary(SummaryHeader):
+    """``summary.json``."""
+
+    planners: dict[str, PlannerSummary]
+    paired: dict[str, PairedSummary]
 
 
 def _stream(*key: str) -> np.random.Generator:
@@ -21,27 +91,30 @@ def _stream(*key: str) -> np.random.Generator:
     return np.random.default_rng(zlib.crc32("|".join(key).encode()))
 
 
-def planner_summary(name: str, rows: Sequence[dict[str, object]]) -> dict[str, object]:
-    spl = [float(r["spl"]) for r in rows]  # type: ignore[arg-type]
-    lo, hi = bootstrap_ci(spl, _stream("spl", name))
-    mean = lambda key: float(np.mean([float(r[key]) for r in rows])) if rows else float("nan")  # type: ignore[arg-type]  # noqa: E731
+def planner_summary(name: str, rows: Sequence[EpisodeRow]) -> PlannerSummary:
+    """Means of ``rows`` (one planner's) and the bootstrap CI of SPL; NaN without rows."""
+    lo, hi = bootstrap_ci([r.spl for r in rows], _stream("spl", name))
+
+    def mean(values: list[float]) -> float:
+        return float(np.mean(values)) if rows else float("nan")
+
     return {
         "n": len(rows),
-        "spl": mean("spl"),
+        "spl": mean([r.spl for r in rows]),
         "spl_ci95": [lo, hi],
-        "success_rate": mean("success"),
-        "soft_spl": mean("soft_spl"),
-        "dtg_m": mean("dtg_m"),
-        "path_m": mean("path_m"),
-        "decisions": mean("decisions"),
-        "decision_ms_median": float(statistics.median(float(r["decision_ms_median"]) for r in rows)) if rows else float("nan"),  # type: ignore[arg-type]
+        "success_rate": mean([float(r.success) for r in rows]),
+        "soft_spl": mean([r.soft_spl for r in rows]),
+        "dtg_m": mean([r.dtg_m for r in rows]),
+        "path_m": mean([r.path_m for r in rows]),
+        "decisions": mean([float(r.decisions) for r in rows]),
+        "decision_ms_median": float(statistics.median(r.decision_ms_median for r in rows)) if rows else float("nan"),
     }
 
 
-def paired_summary(planners: Sequence[str], rows: Sequence[dict[str, object]]) -> dict[str, dict[str, object]]:
+def paired_summary(planners: Sequence[str], rows: Sequence[EpisodeRow]) -> dict[str, PairedSummary]:
     """``"a-b"`` for every pair with ``a`` listed after ``b``, on the episodes both ran."""
-    by = {p: {int(r["episode"]): float(r["spl"]) for r in rows if r["planner"] == p} for p in planners}  # type: ignore[arg-type]
-    out: dict[str, dict[str, object]] = {}
+    by = {p: {r.episode: r.spl for r in rows if r.planner == p} for p in planners}
+    out: dict[str, PairedSummary] = {}
     for b, a in itertools.combinations(planners, 2):
         common = sorted(set(by[a]) & set(by[b]))
         delta, (lo, hi) = paired_delta([by[a][e] for e in common], [by[b][e] for e in common], _stream("pair", a, b))
@@ -49,9 +122,10 @@ def paired_summary(planners: Sequence[str], rows: Sequence[dict[str, object]]) -
     return out
 
 
-def build_summary(header: dict[str, object], planners: Sequence[str], rows: Sequence[dict[str, object]]) -> dict[str, object]:
+def build_summary(header: SummaryHeader, planners: Sequence[str], rows: Sequence[EpisodeRow]) -> Summary:
+    """``header`` plus every planner's summary and every pair's, in the order of ``planners``."""
     return {
         **header,
-        "planners": {p: planner_summary(p, [r for r in rows if r["planner"] == p]) for p in planners},
+        "planners": {p: planner_summary(p, [r for r in rows if r.planner == p]) for p in planners},
         "paired": paired_summary(planners, rows),
     }

@@ -152,7 +152,7 @@ class LearnedOn(Planner):
         tfp_scores = canvas.crop(self.tfp.scores(decision.obs))
         if tfp_scores.any():  # else f_ON would see an empty map
             scores = on_score_map(tfp_scores, decision.resolution_m)
-            pi = np.asarray(self.model.predict_cell(scores, canvas.mapped, decision.resolution_m)) + canvas.offset
+            pi = np.asarray(self.model.predict_cell(scores, canvas.mapped, decision.resolution_m), dtype=np.float64) + canvas.offset
             if in_map(decision, pi):
                 points["p_I"] = _xy(decision, pi)
                 gap_m = float(np.hypot(*(pm - pi))) * decision.resolution_m
@@ -192,7 +192,7 @@ class LearnedAlc(Planner):
             scores = alc_disk_map(canvas.mapped.shape, canvas.offset, centre, canvas.resolution_m)
             if not scores.any():
                 continue  # the disk lies outside the map: f_ALC would see an empty input
-            p = np.asarray(self.model.predict_cell(scores, canvas.mapped, decision.resolution_m)) + canvas.offset
+            p = np.asarray(self.model.predict_cell(scores, canvas.mapped, decision.resolution_m), dtype=np.float64) + canvas.offset
             if in_map(decision, p) and (best is None or np.hypot(*(p - robot)) < np.hypot(*(best - robot))):
                 best = p
         return best, ({} if best is None else {"p_ALC": _xy(decision, best)})

@@ -41,6 +41,7 @@ from scipy import ndimage
 
 from alcon._io import atomic_write_bytes
 from alcon.errors import AlconError
+from alcon.eval.rows import EpisodeRow
 from alcon.planners.episode import Step
 from alcon.planning.decision import Decision, Subgoal
 from alcon.sim.episodes import EpisodeSpec
@@ -178,7 +179,8 @@ def heat_colour(values: NDArray[np.floating]) -> NDArray[np.float64]:
     lo = np.array([150.0, 0.0, 0.0])
     mid = np.array([255.0, 60.0, 0.0])
     hi = np.array([255.0, 230.0, 40.0])
-    return np.where(v < 0.5, lo + (mid - lo) * (v / 0.5), mid + (hi - mid) * ((v - 0.5) / 0.5))
+    out: NDArray[np.float64] = np.where(v < 0.5, lo + (mid - lo) * (v / 0.5), mid + (hi - mid) * ((v - 0.5) / 0.5))
+    return out
 
 
 class EpisodeCanvas:
@@ -273,7 +275,8 @@ class EpisodeCanvas:
         if len(f):
             f = f[(f[:, 0] >= r0) & (f[:, 0] < r1) & (f[:, 1] >= c0) & (f[:, 1] < c1)]
             rgb[f[:, 0] - r0, f[:, 1] - c0] = FRONTIER
-        return np.clip(np.rint(rgb), 0, 255).astype(np.uint8)
+        out: NDArray[np.uint8] = np.clip(np.rint(rgb), 0, 255).astype(np.uint8)
+        return out
 
     def _map_image(self, state: FrameState) -> Image.Image:
         raster = np.ascontiguousarray(self._raster(state)[::-1])
@@ -332,7 +335,8 @@ class EpisodeCanvas:
             x += 13
             d.text((x, y), name, fill=TEXT, font=self._font_small)
             x += int(d.textlength(name, font=self._font_small)) + 12
-        return np.asarray(canvas, dtype=np.uint8).copy()
+        frame: NDArray[np.uint8] = np.asarray(canvas, dtype=np.uint8).copy()
+        return frame
 
     def title(self, state: FrameState) -> str:
         """``planner | decision i | path p m | status`` over ``workspace | episode | K | shortest``."""
@@ -415,11 +419,11 @@ class RenderResult:
     """The file written."""
     frames: int
     """Frames drawn (one per decision plus the final one)."""
-    row: dict[str, object]
+    row: EpisodeRow
     """The episode's ``episodes.sqlite`` row."""
 
 
-def record_episode(config: Any, spec: EpisodeSpec, planner: str) -> tuple[list[FrameState], dict[str, object]]:
+def record_episode(config: Any, spec: EpisodeSpec, planner: str) -> tuple[list[FrameState], EpisodeRow]:
     """Run one episode and keep a :class:`FrameState` per decision plus the final state.
 
     The overlay is the planner's declared :meth:`~alcon.planners.base.Planner.score_map`, which

@@ -1,0 +1,114 @@
+"""``alcon study``: the K sweep and the prior-failure study on a small run (SPEC §11, §12)."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from alcon.eval.benchmark import BenchmarkConfig
+from alcon.eval.runner import RunConfig
+from alcon.eval.store import EpisodeStore
+from alcon.eval.study import k_sweep, prior_failure, w_alc_curves
+from alcon.learning.fusion import RULES
+from alcon.sim.episodes import EpisodeConfig
+
+HOMES = ("procedural:0", "procedural:1")
+PLANNERS = ("rf", "nf")
+BINS_TITLE = "## SPL per K bin (95% bootstrap CI)"
+
+
+def config(out: Path, episodes: int, **episode: float) -> BenchmarkConfig:
+    return BenchmarkConfig(RunConfig(HOMES, 0, EpisodeConfig(**episode)), PLANNERS, episodes, out, progress=False)
+
+
+def row_line(text: str, name: str, after: str = "") -> str:
+    """The first table line of ``name`` below the line ``after`` (from the top when empty)."""
+    lines = text.splitlines()
+    start = lines.index(after) if after else 0
+    return next(line for line in lines[start:] if line.startswith(f"| {name} |"))
+
+
+def test_w_alc_curves_are_the_fusion_rules_and_follow_k_max() -> None:
+    k = np.array([0.0, 3.0, 6.0])
+    at6 = w_alc_curves(k, 1.0, 1.0, k_max_m=6.0)
+    at10 = w_alc_curves(k, 1.0, 1.0, k_max_m=10.0)
+    assert list(at6) == list(RULES)
+    # linear: 1 - K/K_max, by hand.
+    assert at6["linear"] == pytest.approx([1.0, 0.5, 0.0])
+    assert at10["linear"] == pytest.approx([1.0, 0.7, 0.4])
+    # The other rules do not depend on K_max: 1 / (2 + K²/4) with σ = 1 m, and exp(-K / 2 m).
+    for w in (at6, at10):
+        assert w["inverse-variance"] == pytest.approx([0.5, 1 / 4.25, 1 / 11])
+        assert w["exp"] == pytest.approx([1.0, math.exp(-1.5), math.exp(-3.0)])
+
+
+@pytest.mark.slow
+def test_k_sweep_bins_a_non_default_k_range(tmp_path: Path) -> None:
+    report = k_sweep(config(tmp_path / "k", 3, k_min_m=1.0, k_max_m=10.0))
+    assert report == tmp_path / "k" / "report.md"
+    text = report.read_text()
+    assert "| planner | K 1–2 m | K 2–4 m | K 4–8 m | K 8–10 m |" in text
+    record = json.loads((tmp_path / "k" / "k_sweep.json").read_text())
+    assert record["bins_m"] == [[1.0, 2.0], [2.0, 4.0], [4.0, 8.0], [8.0, 10.0]]
+    store = EpisodeStore(tmp_path / "k" / "benchmark" / "episodes.sqlite")
+    try:
+        rows = store.rows()
+    finally:
+        store.close()
+    assert len(rows) == 3 * len(PLANNERS)
+    for p in PLANNERS:
+        cells = record["spl"][p]
+        assert sum(c["n"] for c in cells) == 3  # every K of U[1, 10] falls in one bin
+        for c in cells:
+            mine = [r.spl for r in rows if r.planner == p and c["lo_m"] <= r.k_m and (r.k_m < c["hi_m"] or c["hi_m"] == 10.0)]
+            assert c["n"] == len(mine)
+            if mine:
+                assert c["spl"] == pytest.approx(float(np.mean(mine)))
+                assert f"{c['spl']:.3f} [{c['ci_lo']:.3f}, {c['ci_hi']:.3f}] (n={len(mine)})" in row_line(text, p, BINS_TITLE)
+    summary = json.loads((tmp_path / "k" / "benchmark" / "summary.json").read_text())
+    assert summary["k_range_m"] == [1.0, 10.0]
+    assert f"| {summary['planners']['nf']['spl']:.3f} |" in row_line(text, "nf")
+    pytest.importorskip("torch")  # the shipped models' σ
+    # w_ALC at the bin centres 1.5, 3, 6 and 9 m: the linear rule with K_max = 10 m is 1 - K/10.
+    assert record["w_alc"]["k_m"] == [1.5, 3.0, 6.0, 9.0]
+    assert record["w_alc"]["linear"] == pytest.approx([0.85, 0.7, 0.4, 0.1])
+    assert record["w_alc"]["exp"] == pytest.approx([math.exp(-k / 2) for k in (1.5, 3.0, 6.0, 9.0)])
+    assert "| linear | 0.850 | 0.700 | 0.400 | 0.100 |" in text
+    assert "| rule | K=1.5 m | K=3 m | K=6 m | K=9 m |" in text
+    pytest.importorskip("matplotlib")
+    assert (tmp_path / "k" / "w_alc.png").is_file() and "![w_alc.png](w_alc.png)" in text
+    assert (tmp_path / "k" / "benchmark" / "spl_vs_k.png").is_file()
+
+
+@pytest.mark.slow
+def test_prior_failure_reports_each_rate_from_its_benchmark(tmp_path: Path) -> None:
+    report = prior_failure(config(tmp_path / "f", 2), rates=(0.0, 0.5))
+    text = report.read_text()
+    assert "| planner | rate 0 | rate 0.5 | loss at the highest rate vs rate 0 |" in text
+    summaries = {r: json.loads((tmp_path / "f" / f"rate-{r:g}" / "summary.json").read_text()) for r in (0.0, 0.5)}
+    assert [s["prior_failure_rate"] for s in summaries.values()] == [0.0, 0.5]
+    for p in PLANNERS:
+        line = row_line(text, p)
+        for s in summaries.values():
+            mine = s["planners"][p]
+            assert mine["n"] == 2
+            assert f"{mine['spl']:.3f} [{mine['spl_ci95'][0]:.3f}, {mine['spl_ci95'][1]:.3f}]" in line
+        first, last = summaries[0.0]["planners"][p]["spl"], summaries[0.5]["planners"][p]["spl"]
+        assert line.endswith(f"| {(first - last) / first:+.1%} |" if first else "| n/a |")
+    for r in ("0", "0.5"):
+        assert f"## rate {r}: paired differences" in text
+    delta = summaries[0.5]["paired"]["nf-rf"]
+    assert f"| nf-rf | {delta['delta_spl']:+.3f} | [{delta['ci95'][0]:+.3f}, {delta['ci95'][1]:+.3f}] |" in text
+    # The same episodes' seeds at every rate: starts, targets, PVPs and K agree; only the predictions may differ.
+    starts = {}
+    for r in (0.0, 0.5):
+        store = EpisodeStore(tmp_path / "f" / f"rate-{r:g}" / "episodes.sqlite")
+        try:
+            starts[r] = [(x.episode, x.planner, x.workspace, x.start_x, x.start_y, x.target_id, x.pvp_x, x.k_m) for x in store.rows()]
+        finally:
+            store.close()
+    assert starts[0.0] == starts[0.5]
