@@ -232,5 +232,5 @@ def test_full_episode_with_the_real_model(real: Similarity) -> None:
             checked += 1
 
     row = runner.run_episode(config, spec, planner, trace=trace)
-    assert row["planner"] == "tfp" and row["decisions"] >= 1 and row["path_m"] > 0
+    assert row.planner == "tfp" and row.decisions >= 1 and row.path_m > 0
     assert seen and checked >= 1
