@@ -2,18 +2,25 @@
 
 Public API for maps: :func:`read_ros_map`, :func:`write_ros_map` and :class:`RosMap` (SPEC §13).
 They are imported lazily so that ``import alcon`` stays cheap.
+
+When gymnasium is installed, ``import alcon`` also registers the LD-ALC Gymnasium ids
+(``alcon/LDALC-v0`` and its siblings, :mod:`alcon.envs`) by string entry points: the env module is
+imported by ``gymnasium.make``, not here.
 """
 
 from __future__ import annotations
 
 from typing import TYPE_CHECKING, Any
 
+from alcon.envs import register_envs
 from alcon.errors import AlconError
 
 if TYPE_CHECKING:
     from alcon.world.map_io import RosMap, read_ros_map, write_ros_map
 
 __version__ = "0.1.0"
+
+register_envs()
 
 __all__ = ["AlconError", "RosMap", "__version__", "read_ros_map", "write_ros_map"]
 
