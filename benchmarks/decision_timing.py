@@ -17,6 +17,7 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import numpy as np
 
+from alcon.planners.registry import make_planner
 from alcon.planning.decision import Decision
 from alcon.sim.detection import Detection
 from alcon.sim.episodes import EpisodeConfig, sample_episode
@@ -24,7 +25,6 @@ from alcon.sim.observation import Observation
 from alcon.sim.scene import Scene
 from alcon.world.catalog import open_workspace
 from alcon.world.grid import UNKNOWN, Grid
-from alcon.planners.registry import make_planner
 
 SHARED = Path(__file__).resolve().parents[2] / "shared" / "data" / "workspaces" / "buildings"
 

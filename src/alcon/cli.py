@@ -46,8 +46,8 @@ def _add_benchmark(sub: argparse._SubParsersAction) -> None:
 def _benchmark_config(args: argparse.Namespace):  # -> alcon.eval.benchmark.BenchmarkConfig
     """Check the shared options and every map, before anything is written."""
     from alcon.eval.benchmark import BenchmarkConfig
-    from alcon.planners.registry import parse_planners
     from alcon.eval.runner import RunConfig
+    from alcon.planners.registry import parse_planners
     from alcon.sim.episodes import EpisodeConfig
     from alcon.world.catalog import procedural_names
 
@@ -81,7 +81,7 @@ def _benchmark(args: argparse.Namespace) -> int:
     summary = run_benchmark(_benchmark_config(args))
     print(results_table(summary))
     b = summary["budget"]
-    print(f"budget: {b['decisions']} decisions or {b['path_m']} m per episode; results in {args.out}/")  # type: ignore[index]
+    print(f"budget: {b['decisions']} decisions or {b['path_m']} m per episode; results in {args.out}/")
     return 0
 
 
@@ -93,7 +93,7 @@ def _add_study(sub: argparse._SubParsersAction) -> None:
     studies = p.add_subparsers(dest="study", metavar="STUDY", required=True)
     every = ",".join(n for n in PLANNER_NAMES if n != "alcon") + "," + ",".join(RULE_VARIANTS)
     k = studies.add_parser("k-sweep", help="SPL per K bin for every planner and every w_ALC rule",
-                           description="SPL against K (bins 0.5-1, 1-2, 2-4, 4-6 m) with CI bands, and w_ALC(K) per rule.")
+                           description="SPL against K (bins at 1, 2, 4 ... m inside the K range) with CI bands, and w_ALC(K) per rule.")
     _run_options(k, every, "alcon-k-sweep")
     k.set_defaults(func=_study_k)
     f = studies.add_parser("prior-failure", help="SPL against the catastrophic prior-failure rate",
@@ -167,7 +167,8 @@ def _add_render(sub: argparse._SubParsersAction) -> None:
                                    "benchmark run with --seed on this one workspace.")
     p.add_argument("--workspace", required=True, metavar="PATH", help="a map YAML file, or procedural:<seed> for a generated home")
     p.add_argument("--planner", required=True, metavar="NAME", help=f"planner name ({', '.join(PLANNER_NAMES)})")
-    p.add_argument("--out", required=True, type=Path, metavar="FILE", help="output file: .gif (one frame per decision) or .png (final frame)")
+    p.add_argument("--out", required=True, type=Path, metavar="FILE",
+                   help="output file: .gif (one frame per decision) or .png (final frame)")
     _episode_options(p)
     p.add_argument("--size", type=int, default=800, metavar="PX", help="longer side of the map area in pixels (default 800)")
     p.set_defaults(func=_render)
@@ -184,9 +185,9 @@ def _episode_config(args: argparse.Namespace):  # -> alcon.sim.episodes.EpisodeC
 
 
 def _render(args: argparse.Namespace) -> int:
+    from alcon.eval.runner import RunConfig, episode_spec
     from alcon.planners.registry import parse_planners
     from alcon.viz.render import render_episode
-    from alcon.eval.runner import RunConfig, episode_spec
 
     names = parse_planners(args.planner)
     if len(names) != 1:
@@ -250,7 +251,7 @@ def _add_maps(sub: argparse._SubParsersAction) -> None:
 def _maps_show(args: argparse.Namespace) -> int:
     import json
 
-    from alcon.eval.maptools import format_info, map_info
+    from alcon.world.map_tools import format_info, map_info
 
     info = map_info(args.path, args.resolution, 0 if args.furnished else None)
     print(json.dumps(info, indent=1) if args.json else format_info(info))
@@ -258,7 +259,7 @@ def _maps_show(args: argparse.Namespace) -> int:
 
 
 def _maps_convert(args: argparse.Namespace) -> int:
-    from alcon.eval.maptools import convert
+    from alcon.world.map_tools import convert
 
     result = convert(args.src, args.dst, args.resolution, args.mode)
     m = result.map
@@ -271,12 +272,24 @@ def _maps_convert(args: argparse.Namespace) -> int:
 
 
 def _maps_prior(args: argparse.Namespace) -> int:
-    from alcon.eval.maptools import write_prior
+    """Episode I of a benchmark run with --seed on this one workspace (the stream [seed, I]); K fixed by --k."""
+    from alcon.eval.runner import RunConfig, episode_spec, scene_for
+    from alcon.sim.episodes import EpisodeConfig
+    from alcon.sim.prior import check_prior_path, write_prior_map
 
+    out = check_prior_path(args.out)  # refused before the episode is drawn, which may take seconds
+    if args.episode < 0:
+        raise AlconError(f"--episode must be >= 0, got {args.episode}")
     furnish_seed = None if args.no_furnish else 0
     _check_workspaces([args.workspace], furnish_seed)
-    result = write_prior(args.workspace, args.seed, args.out, args.k, args.episode, furnish_seed, args.prior_failure_rate)
-    print(result.describe())
+    if args.k is None:
+        config = EpisodeConfig(prior_failure_rate=args.prior_failure_rate)
+    else:
+        config = EpisodeConfig(k_min_m=args.k, k_max_m=args.k, prior_failure_rate=args.prior_failure_rate)
+    spec = episode_spec(RunConfig((args.workspace,), args.seed, config, furnish_seed), args.episode)
+    if spec is None:
+        raise AlconError("no solvable episode (start and target) on this workspace", source=args.workspace)
+    print(write_prior_map(spec, scene_for(args.workspace, furnish_seed), out).describe())
     return 0
 
 

@@ -145,6 +145,7 @@ def test_report_has_the_table_and_the_budget(bench) -> None:
 
 
 def test_report_comes_with_png_figures(bench) -> None:
+    pytest.importorskip("matplotlib", reason="figures need the 'viz' extra")
     _, out, _ = bench
     pngs = sorted(p.name for p in out.glob("*.png"))
     assert pngs, "no PNG figure next to report.md"

@@ -19,7 +19,7 @@ from alcon.sim.episodes import EpisodeConfig, EpisodeSpec, TargetSpec
 from alcon.sim.scene import Scene
 from alcon.sim.simulation import Simulation
 from alcon.world.grid import FREE, OCCUPIED, Grid
-from alcon.world.workspace import WorldObject, Workspace
+from alcon.world.workspace import Workspace, WorldObject
 
 START = (5, 10)
 

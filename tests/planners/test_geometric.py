@@ -18,10 +18,10 @@ import numpy as np
 import pytest
 
 from alcon.errors import AlconError
+from alcon.planners.geometric import NearestFrontier, NearestFrontierConfig, Oracle, RandomFrontier
 from alcon.planners.registry import make_planner
 from alcon.planning.decision import Decision, Subgoal
 from alcon.planning.frontiers import FrontierCluster
-from alcon.planners.geometric import NearestFrontier, NearestFrontierConfig, Oracle, RandomFrontier
 from alcon.sim.detection import Detection
 from alcon.sim.episodes import EpisodeSpec, TargetSpec
 from alcon.sim.observation import Observation

@@ -12,11 +12,15 @@ import pytest
 pytest.importorskip("torch")
 
 from alcon.learning.fusion import FusionConfig  # noqa: E402
-from alcon.planners.learned import Alcon, LearnedAlc, snap_to_frontier  # noqa: E402
+from alcon.planners.learned import (  # noqa: E402
+    Alcon,
+    LearnedAlc,
+    LearnedOn,  # noqa: E402
+    snap_to_frontier,
+)
+from alcon.planners.tfp import TrainingFreePlanner  # noqa: E402
 from alcon.planning.decision import Decision  # noqa: E402
 from alcon.semantics.embeddings import TableSimilarity  # noqa: E402
-from alcon.planners.tfp import TrainingFreePlanner  # noqa: E402
-from alcon.planners.learned import LearnedOn  # noqa: E402
 from alcon.sim.observation import Observation  # noqa: E402
 from alcon.sim.prior import Drift, Prior  # noqa: E402
 from alcon.world.grid import FREE, OCCUPIED, UNKNOWN, Grid  # noqa: E402

@@ -8,11 +8,11 @@ import numpy as np
 import pytest
 
 from alcon.planners.base import Planner
+from alcon.planners.tfp import TfpConfig, TfpUtilities, TrainingFreePlanner, vocabulary
 from alcon.planning.decision import Decision
 from alcon.semantics import embeddings
 from alcon.semantics.embeddings import Similarity, TableSimilarity
 from alcon.semantics.score_map import on_score_map
-from alcon.planners.tfp import TfpConfig, TfpUtilities, TrainingFreePlanner, vocabulary
 from alcon.sim.detection import Detection
 from alcon.sim.observation import Observation
 from alcon.sim.prior import Drift, Prior
@@ -106,7 +106,7 @@ def test_utility_follows_the_structnav_formula() -> None:
     s = np.array([0.8, 0.2])
     xy = np.array([[LEFT_X, 3.0], [RIGHT_X, 3.0]])
     sem, geo = [], []
-    for f, c in zip(u.clusters, u.centroids_xy):
+    for f, c in zip(u.clusters, u.centroids_xy, strict=True):
         w = 1 / np.maximum(np.linalg.norm(xy - c, axis=1), 0.5)
         sem.append((w * s).sum() / w.sum())
         geo.append(f.size_m / max(f.distance_m, 1.0))

@@ -215,7 +215,12 @@ def _empty(b: bytes) -> bytes:
 
 @pytest.mark.parametrize(
     ("damage", "problem"),
-    [(_truncated, "truncated image"), (_corrupt_header, "corrupt PGM header"), (_garbage, "not a readable image"), (_empty, "not a readable image")],
+    [
+        (_truncated, "truncated image"),
+        (_corrupt_header, "corrupt PGM header"),
+        (_garbage, "not a readable image"),
+        (_empty, "not a readable image"),
+    ],
 )
 def test_corrupt_or_truncated_pgm(capsys: pytest.CaptureFixture[str], tmp_path: Path, damage: Any, problem: str) -> None:
     yaml_path = write_map(tmp_path / "m")

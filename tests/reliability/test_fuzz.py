@@ -478,15 +478,16 @@ def _truth(case: dict[str, Any], frame: GridFrame, pvp_xy: list[tuple[float, flo
 
 
 def _plan(case: dict[str, Any], target: str | None = None) -> None:
+    from alcon.planners.base import Choice
     from alcon.planners.registry import make_planner
     from alcon.planning.decision import Decision, Subgoal
 
     obs, frame, pvp_xy, pred = _observation(case)
     try:
-        planner = make_planner(case["planner"])
-        planner.reset(obs, np.random.default_rng(case["seed"]), truth=_truth(case, frame, pvp_xy, pred))
+        planner = make_planner(case["planner"], truth=_truth(case, frame, pvp_xy, pred))  # only the oracle reads it
+        planner.reset(obs, np.random.default_rng(case["seed"]))
         decision = Decision(obs, blacklist=case["blacklist"])
-        goal = planner.plan(decision)
+        choice = planner.plan(decision)
     except AlconError:
         return
     except IndexError:
@@ -494,7 +495,10 @@ def _plan(case: dict[str, Any], target: str | None = None) -> None:
             raise
         KNOWN[target] += 1  # known crash "robot-outside-window"
         return
-    assert goal is None or isinstance(goal, Subgoal), f"planner returned {goal!r}"
+    assert isinstance(choice, Choice), f"planner returned {choice!r}"
+    goal = choice.subgoal
+    assert goal is None or isinstance(goal, Subgoal), f"planner chose {goal!r}"
+    assert choice.cell == (None if goal is None else goal.cell)
     if goal is not None:
         r, c = goal.cell
         assert isinstance(r, int) and isinstance(c, int)
@@ -551,7 +555,7 @@ def test_map_image_name_too_long() -> None:
 
 def _semantics_with_center(center: str) -> str:
     return ('{"format": "alcon.semantics/1", "map": "w.yaml", "rooms": [], "room_image": null, '
-            '"objects": [{"id": 0, "label": "toilet", "center": %s, "size": [0.1, 0.1]}]}' % center)
+            f'"objects": [{{"id": 0, "label": "toilet", "center": {center}, "size": [0.1, 0.1]}}]}}')
 
 
 def test_semantics_int_too_large_for_a_float() -> None:

@@ -35,7 +35,7 @@ def test_scores_at_centroids_are_255_times_the_real_similarity(tmp_path) -> None
     scores = tfp_score_map(FRAME, dets, ("toilet",), sim)
     assert scores.dtype == np.uint8 and scores.shape == FRAME.shape
     cells = FRAME.world_to_cell([d.center_xy for d in dets])
-    for d, (r, c) in zip(dets, cells):
+    for d, (r, c) in zip(dets, cells, strict=True):
         assert scores[r, c] == round(255 * max(0.0, sim.sim(d.label, "toilet")))
     assert np.count_nonzero(scores) == 3
     assert scores[tuple(cells[0])] > scores[tuple(cells[1])]  # bathroom over bed, for a toilet
@@ -80,7 +80,7 @@ def test_on_score_map_draws_255_150_50_disks_of_2m_on_the_top_3() -> None:
     on = on_score_map(tfp, 0.1)
     assert on.dtype == np.uint8 and on.shape == tfp.shape
     assert set(np.unique(on)) == {0, *ON_VALUES}
-    for (r, c, _), value in zip(tops, ON_VALUES):
+    for (r, c, _), value in zip(tops, ON_VALUES, strict=True):
         assert on[r, c] == value
         assert np.count_nonzero(on == value) == pytest.approx(DISK_CELLS, rel=0.01)
         assert on[r + 20, c] == value and on[r + 21, c] == 0  # radius 2 m, not more

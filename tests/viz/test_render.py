@@ -144,7 +144,11 @@ def test_cli_render_errors_are_one_line_exit_2(tmp_path, capsys, args, message):
 @pytest.mark.slow
 @pytest.mark.parametrize("planner", PLANNER_NAMES)
 def test_rendering_does_not_change_the_episode(episode, tmp_path, planner):
-    """The overlay reads the planner's score map on copies of its random streams."""
+    """The overlay reads the planner's declared score map, which leaves its random streams alone."""
+    if planner in ("on", "alc", "alcon", "alcon+"):
+        pytest.importorskip("torch", reason="learned planners need the 'learn' extra")
+    if planner in ("tfp", "on", "alcon", "alcon+"):
+        pytest.importorskip("sentence_transformers", reason="semantic planners need the 'semantic' extra")
     config, spec = episode
     result = render.render_episode(config, spec, planner, tmp_path / "ep.png")
     plain = run_episode(config, spec, planner)

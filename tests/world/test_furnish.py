@@ -183,7 +183,7 @@ def test_room_types_and_solid_objects_in_the_grid() -> None:
             assert TABLE[obj.label].weight(table_room_type(rtype)) > 0
             seen[rtype].add(obj.label)
         labels_in = {r: [o.label for o in out.objects if o.room == r] for r in (1, 2)}
-        for r, labels in labels_in.items():
+        for labels in labels_in.values():
             for label in set(labels):
                 assert TABLE[label].multiple or labels.count(label) == 1 or label == "kitchen counter"
         assert labels_in[1].count("kitchen counter") == 1  # already there, not multiple
@@ -240,7 +240,7 @@ def test_large_building_is_fast_and_connected() -> None:
     cells[430:470, 12:-12] = FREE  # corridor
     rooms.append(Room(1, "corridor"))
     room_ids[430:470, 12:-12] = 1
-    for side, (r0, r1, door_r) in enumerate(((12, 428, slice(428, 430)), (472, 888, slice(470, 472)))):
+    for r0, r1, door_r in ((12, 428, slice(428, 430)), (472, 888, slice(470, 472))):
         for k in range(15):
             c0, c1 = 12 + k * 178, 12 + k * 178 + 176
             cells[r0:r1, c0:c1] = FREE

@@ -178,8 +178,7 @@ def input_crop(
     if scores.shape != mask.shape:
         raise ValueError(f"score map {scores.shape} and mapped mask {mask.shape} differ in shape")
     # bounding boxes of the two masks separately: avoids building the union array
-    boxes = [_bbox(mask), _bbox(scores > 0)]
-    boxes = [b for b in boxes if b is not None]
+    boxes = [b for b in (_bbox(mask), _bbox(scores > 0)) if b is not None]
     if not boxes:
         return crop_box(mask, pad_m, resolution_m, size)
     r_min = min(b[0] for b in boxes)

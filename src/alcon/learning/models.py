@@ -29,12 +29,16 @@ One forward of the default actor on a 1×1×240×240 input takes about 0.3 ms on
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from alcon._extras import require
 
-torch = require("torch", "learn")
-nn = torch.nn
+if TYPE_CHECKING:  # the checker sees torch's own types; at run time a missing torch gives the install hint
+    import torch
+    from torch import nn
+else:
+    torch = require("torch", "learn")
+    nn = torch.nn
 
 ARCH_ACTOR = "softargmax"
 ARCH_CRITIC = "pooled"

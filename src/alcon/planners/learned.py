@@ -53,7 +53,7 @@ def window_with_disks(decision: Decision, radii_m: list[float]) -> tuple[NDArray
     obs = decision.obs
     lo = decision.offset.copy()
     hi = decision.offset + decision.cells.shape
-    for xy, radius_m in zip(obs.prior.predictions_xy, radii_m):
+    for xy, radius_m in zip(obs.prior.predictions_xy, radii_m, strict=True):
         c = obs.internal.world_to_cell(xy)
         r = int(math.ceil(radius_m / decision.resolution_m)) + 1
         lo, hi = np.minimum(lo, c - r), np.maximum(hi, c + r + 1)

@@ -40,13 +40,13 @@ class FrontierCluster:
 
 def frontier_mask(cells: NDArray[np.uint8]) -> NDArray[np.bool_]:
     """Known-free cells with an unknown 4-neighbour."""
-    unknown = cells == UNKNOWN
+    unknown = np.equal(cells, UNKNOWN)
     touches = np.zeros_like(unknown)
     touches[1:, :] |= unknown[:-1, :]
     touches[:-1, :] |= unknown[1:, :]
     touches[:, 1:] |= unknown[:, :-1]
     touches[:, :-1] |= unknown[:, 1:]
-    return (cells == FREE) & touches
+    return np.equal(cells, FREE) & touches
 
 
 def find_frontiers(
@@ -69,7 +69,7 @@ def find_frontiers(
     splits = np.flatnonzero(np.diff(lab)) + 1
     min_cells = min_size_m / resolution_m - 1e-9
     clusters = []
-    for members, d in zip(np.split(rc, splits), np.split(dist, splits)):
+    for members, d in zip(np.split(rc, splits), np.split(dist, splits), strict=True):
         reachable = np.isfinite(d)
         if len(members) < min_cells or not reachable.any():
             continue

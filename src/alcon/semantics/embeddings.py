@@ -34,6 +34,7 @@ import warnings
 from collections.abc import Iterable, Mapping, Sequence
 from functools import lru_cache
 from pathlib import Path
+from types import ModuleType
 from typing import Any, Protocol, overload, runtime_checkable
 
 import numpy as np
@@ -85,13 +86,15 @@ def load_model() -> Any:
     path = model_path()
     _set_offline()
     st = require("sentence_transformers", _INSTALL_EXTRA)
+    hf_logging: ModuleType | None
     try:
         from transformers.utils import logging as hf_logging
     except ImportError:  # pragma: no cover - sentence-transformers always brings transformers
         hf_logging = None
-    bar = hf_logging is not None and hf_logging.is_progress_bar_enabled()
-    if bar:
-        hf_logging.disable_progress_bar()  # no "Loading weights" bar in the middle of a benchmark
+    # the logging module whose progress bar is on, to switch off for the load and on again after
+    bar = hf_logging if hf_logging is not None and hf_logging.is_progress_bar_enabled() else None
+    if bar is not None:
+        bar.disable_progress_bar()  # no "Loading weights" bar in the middle of a benchmark
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
@@ -99,8 +102,8 @@ def load_model() -> Any:
     except (OSError, ValueError) as err:
         raise AlconError(f"cannot load the sentence-embedding model from {path}: {err}") from None
     finally:
-        if bar:
-            hf_logging.enable_progress_bar()
+        if bar is not None:
+            bar.enable_progress_bar()
 
 
 def encode(labels: Sequence[str]) -> NDArray[np.float32]:
@@ -185,7 +188,7 @@ class EmbeddingCache:
     def add(self, labels: Sequence[str], vectors: NDArray[np.float32]) -> None:
         """Remember new entries and persist them (merged with the file's current content)."""
         with self._lock:
-            for lab, v in zip(labels, np.asarray(vectors, np.float32)):
+            for lab, v in zip(labels, np.asarray(vectors, np.float32), strict=False):
                 self._vectors[lab] = v
             self._write()
 
@@ -272,7 +275,7 @@ class Similarity:
         return np.clip(a @ b.T, -1.0, 1.0)
 
     @overload
-    def sim(self, labels: str, target: str) -> float: ...
+    def sim(self, labels: str, target: str) -> float: ...  # type: ignore[overload-overlap]  # str is a Sequence[str]: it matches first
     @overload
     def sim(self, labels: Sequence[str], target: str) -> NDArray[np.float64]: ...
     def sim(self, labels: str | Sequence[str], target: str) -> float | NDArray[np.float64]:

@@ -62,7 +62,7 @@ def target_similarity(labels: Sequence[str], target_labels: Sequence[str], simil
         return np.zeros(len(labels))
     distinct = list(dict.fromkeys(labels))
     per = np.max(np.stack([np.asarray(similarity.sim(distinct, t), dtype=np.float64) for t in targets]), axis=0)
-    lookup = dict(zip(distinct, per))
+    lookup = dict(zip(distinct, per, strict=True))
     return np.array([lookup[lab] for lab in labels], dtype=np.float64)
 
 
@@ -189,6 +189,6 @@ def on_score_map(
     arr = np.asarray(tfp_scores)
     out = np.zeros(arr.shape, np.uint8)
     tops = top_positions(arr, len(values), min_separation_m, resolution_m)
-    for rc, v in zip(tops, values):
+    for rc, v in zip(tops, values, strict=False):  # fewer tops than values when the map has fewer peaks
         draw_disk(out, rc, radius_m / resolution_m, int(v))
     return out

@@ -290,7 +290,7 @@ class EpisodeCanvas:
         dot = max(2.5, 0.15 * self.metres_px(1.0))
         line = max(1, int(round(min(3.0, 0.4 * self.scale + 0.6))))
         # Prior disks and predicted PVPs.
-        for (px, py), k in zip(self.prior.predictions_xy, self.prior.k_m):
+        for (px, py), k in zip(self.prior.predictions_xy, self.prior.k_m, strict=True):
             u, v = self.world_px((px, py))
             rad = self.metres_px(k)
             if rad >= 1:
@@ -365,7 +365,7 @@ def episode_crop(scene: Scene, spec: EpisodeSpec, prior: Prior, states: Sequence
         (a0, b0), (a1, b1) = frame.world_to_cell([(cx - sx / 2, cy - sy / 2), (cx + sx / 2, cy + sy / 2)])
         boxes.append((int(a0), int(a1) + 1, int(b0), int(b1) + 1))
         boxes.append((t.pvp_cell[0], t.pvp_cell[0] + 1, t.pvp_cell[1], t.pvp_cell[1] + 1))
-    for (px, py), k in zip(prior.predictions_xy, prior.k_m):
+    for (px, py), k in zip(prior.predictions_xy, prior.k_m, strict=True):
         (a0, b0), (a1, b1) = frame.world_to_cell([(px - k, py - k), (px + k, py + k)])
         boxes.append((int(a0), int(a1) + 1, int(b0), int(b1) + 1))
     pad = int(math.ceil(margin_m / frame.resolution_m))

@@ -152,7 +152,7 @@ class Placer:
         self.main = main_component(traversable_mask(grid))
         self.reach0 = None if clean_all else reachable_free(self.cells, self.main, self.res)
         self.room_main: NDArray[np.int64] | None = None
-        if self.has_rooms:
+        if self.has_rooms and self.room_ids is not None:  # has_rooms implies room_ids; the second test narrows its type
             n = max(len(ws.rooms), int(self.room_ids.max(initial=0))) + 1
             self.room_main = np.bincount(self.room_ids[self.main], minlength=n).astype(np.int64)
         self.n_regions = int(self.regions.max(initial=0))
@@ -183,7 +183,7 @@ class Placer:
     def free_area_m2(self) -> NDArray[np.float64]:
         """Free floor (m²) per region id (index 0: outside regions)."""
         counts = np.bincount(self.regions[self.cells == FREE], minlength=self.n_regions + 1)
-        return counts * self.res**2
+        return np.asarray(counts * self.res**2, dtype=np.float64)
 
     def _cells_of(self, size_m: float) -> int:
         return max(1, int(round(size_m / self.res)))
@@ -251,7 +251,7 @@ class Placer:
             kept = np.bincount(lab_b[after], minlength=n_b + 1)[1:]
             if not (kept > 0).all():
                 return False
-            if self.room_main is not None:
+            if self.room_main is not None and self.room_ids is not None:  # room_main implies room_ids
                 ids, counts = np.unique(self.room_ids[R0:R1, C0:C1][removed], return_counts=True)
                 sel = ids > 0
                 ids, counts = ids[sel], counts[sel]
@@ -319,10 +319,9 @@ class Placer:
             k = min(max_tries - tries, len(pool))
             for code in pool[rng.choice(len(pool), size=k, replace=False)]:
                 tries += 1
-                for off, h, w, width in reversed(meta):
-                    if code >= off:
-                        i, j = divmod(int(code - off), width)
-                        break
+                # the last shape whose code range starts at or below code (meta[0] starts at 0)
+                off, h, w, width = next(m for m in reversed(meta) if code >= m[0])
+                i, j = divmod(int(code - off), width)
                 r0, c0 = wr0 + i, wc0 + j
                 if self._try_commit(r0, c0, h, w):
                     ox, oy = self.frame.origin_xy

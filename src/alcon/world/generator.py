@@ -35,7 +35,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from alcon.world.furnish import Placer
-from alcon.world.grid import FREE, OCCUPIED, UNKNOWN, Grid, RESOLUTION_M
+from alcon.world.grid import FREE, OCCUPIED, RESOLUTION_M, UNKNOWN, Grid
 from alcon.world.object_table import load_object_table, object_type, table_room_type
 from alcon.world.traversability import main_component, traversable_mask
 from alcon.world.workspace import Room, Workspace
@@ -173,11 +173,11 @@ def _room_types(rects: list[_Rect], rng: np.random.Generator) -> list[str]:
     middle = ["kitchen", "bedroom"] + [e for e in extras if e not in _SMALL]
     order = sorted(range(k), key=lambda i: (rects[i].area, i))  # smallest first
     out = [""] * k
-    for i, typ in zip(order, types):
+    for i, typ in zip(order, types, strict=False):  # types covers only the smallest rooms
         out[i] = typ
     out[order[-1]] = "living room"
     rest = order[len(types) : k - 1]
-    for i, typ in zip(rest, [middle[j] for j in rng.permutation(len(middle))]):
+    for i, typ in zip(rest, [middle[j] for j in rng.permutation(len(middle))], strict=False):
         out[i] = typ
     return out
 
@@ -272,9 +272,10 @@ def _rasterise(
     return cells, room_ids
 
 
-def _furnish_home(ws: Workspace, rng: np.random.Generator) -> Workspace:
+def _furnish_home(ws: Workspace, room_ids: NDArray[np.int32], rng: np.random.Generator) -> Workspace:
+    """Furnish ``ws``, whose ``room_ids`` is ``room_ids`` (passed apart: the field is optional)."""
     table = load_object_table()
-    placer = Placer(ws, ws.room_ids, clean_all=True)
+    placer = Placer(ws, room_ids, clean_all=True)
     for room in ws.rooms:
         for label in FIXTURES.get(room.type, ()):
             placer.place(rng, room.id, object_type(label), room.id)
@@ -283,21 +284,22 @@ def _furnish_home(ws: Workspace, rng: np.random.Generator) -> Workspace:
         n = int(rng.integers(lo, hi + 1))
         fixtures = frozenset(FIXTURES.get(room.type, ()))
         placer.fill(rng, room.id, table_room_type(room.type), n, table, room.id, single=fixtures)
-    cells, room_ids, objects = placer.finish()
+    cells, furnished_ids, objects = placer.finish()
     return Workspace(
         name=ws.name,
         grid=Grid(cells, ws.grid.frame),
         rooms=ws.rooms,
-        room_ids=room_ids,
+        room_ids=furnished_ids,
         objects=objects,
         source=ws.source,
         meta=ws.meta,
     )
 
 
-def _is_valid(ws: Workspace) -> bool:
+def _is_valid(ws: Workspace, room_ids: NDArray[np.int32]) -> bool:
+    """Whether the traversable main component of ``ws`` reaches each room of ``room_ids``."""
     main = main_component(traversable_mask(ws.grid))
-    reached = np.unique(ws.room_ids[main])
+    reached = np.unique(room_ids[main])
     return set(range(1, len(ws.rooms) + 1)) <= set(reached.tolist())
 
 
@@ -327,7 +329,7 @@ def generate_home(seed: int) -> Workspace:
             ),
             meta={"generator": "alcon.world.generator/1", "seed": int(seed)},
         )
-        if not _is_valid(bare):
+        if not _is_valid(bare, room_ids):
             continue
-        return _furnish_home(bare, rng)
+        return _furnish_home(bare, room_ids, rng)
     raise RuntimeError(f"no valid procedural home for seed {seed}")  # not reached in practice

@@ -112,12 +112,12 @@ class Grid:
 
     @property
     def free(self) -> NDArray[np.bool_]:
-        return self.cells == FREE
+        return np.equal(self.cells, FREE)
 
     @property
     def occupied(self) -> NDArray[np.bool_]:
-        return self.cells == OCCUPIED
+        return np.equal(self.cells, OCCUPIED)
 
     @property
     def unknown(self) -> NDArray[np.bool_]:
-        return self.cells == UNKNOWN
+        return np.equal(self.cells, UNKNOWN)
