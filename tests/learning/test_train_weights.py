@@ -3,10 +3,13 @@
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
+import os
 import pickle
 import shutil
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -160,3 +163,23 @@ def test_sidecar_edited_after_a_load_is_checked_again(tiny: Path, tmp_path: Path
     path.with_suffix(".json").write_text(json.dumps(doc))
     with pytest.raises(AlconError, match="checksum mismatch"):
         load_model(path)
+
+
+def test_save_model_writes_atomically_into_a_new_folder(tiny: Path, tmp_path: Path) -> None:
+    actor, side = load_model(tiny, "actor")
+    critic, _ = load_model(tiny, "critic")
+    result = SimpleNamespace(actor=actor, critic=critic, config=TrainConfig(), validation=side["validation"],
+                             history=[], train_time_s=1.0, data_time_s=0.5)
+    out = tmp_path / "new" / "folder" / "copy.safetensors"
+    old = os.umask(0o027)
+    try:
+        assert weights.save_model(out, result) == out
+    finally:
+        os.umask(old)
+    # The folder is made; both files are whole, with open()'s mode (0o666 less the umask 0o027:
+    # 0o640), and no temporary .copy.*.tmp is left beside them.
+    assert sorted(p.name for p in out.parent.iterdir()) == ["copy.json", "copy.safetensors"]
+    assert {p.stat().st_mode & 0o777 for p in out.parent.iterdir()} == {0o640}
+    copy, meta = load_model(out)
+    assert meta["sha256"] == hashlib.sha256(out.read_bytes()).hexdigest()
+    assert all(torch.equal(a, b) for a, b in zip(copy.state_dict().values(), actor.state_dict().values(), strict=True))

@@ -1,24 +1,31 @@
 """``alcon+`` (SPEC §12): negative information, the prior-consistency monitor, multi-PVP success.
 
 Maps are 41 x 101 cells (row 0 = min y, 0.1 m cells). The *hall* is known and walled, rows 1..39
-x cols 1..99, with a 3 x 3 table at each end, (19..21, 14..16) and (19..21, 84..86): the only
+x cols 1..99, with a 3 x 3 landmark at each end, (19..21, 14..16) and (19..21, 84..86): the only
 things within 1.6 m of the two candidate PVPs (20, 18) and (20, 82) that could be a landmark.
 The robot stands at (20, 47), 2.9 m from the west PVP and 3.5 m from the east one.
+
+The target label is ``bed``: its object-table footprint, 2.24 x 1.37 m (diagonal 2.63 m), has a
+detection range of 3 x 2.63 m, capped at the 3.2 m FOV range. Without the per-episode
+detectability factor (``FIXED``) one view from r detects it with p = 0.95 / (1 + exp((r - 3.2) / 0.3)).
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
 
-from alcon.planners.belief import BeliefConfig, BeliefPlanner, best_views
-from alcon.planning.decision import Decision
+from alcon.planners.belief import BeliefConfig, BeliefPlanner, best_views, landmark_detection_probability
 from alcon.planners.geometric import NearestFrontier
+from alcon.planning.decision import Decision
+from alcon.sim.detection import DetectionConfig
 from alcon.sim.episodes import EpisodeConfig, EpisodeSpec, TargetSpec
 from alcon.sim.observation import Observation
 from alcon.sim.prior import Drift, Prior
+from alcon.sim.robot import RobotModel
 from alcon.sim.scene import Scene
 from alcon.sim.simulation import Simulation
 from alcon.world.grid import FREE, OCCUPIED, UNKNOWN, Grid
@@ -26,6 +33,8 @@ from alcon.world.workspace import Workspace, WorldObject
 
 ROBOT = (20, 47)
 WEST_PVP, EAST_PVP = (20, 18), (20, 82)
+FIXED = RobotModel(detection=DetectionConfig(detectability_sigma=0.0))
+"""The default robot without the per-episode detectability factor: one logistic per size."""
 
 
 def hall(east_open: bool = False) -> np.ndarray:
@@ -45,7 +54,7 @@ def xy(cell: tuple[int, int]) -> tuple[float, float]:
 
 def seen_west_of(col: int, from_m: float = 1.0) -> np.ndarray:
     """View distances: everything west of ``col`` seen from ``from_m``, the rest from the sensor's
-    3.2 m range (a table there may have gone unnoticed with probability 0.65)."""
+    3.2 m range (a landmark there may have gone unnoticed: for ``FIXED``, with probability 0.525)."""
     view_m = np.full((41, 101), 3.2)
     view_m[:, :col] = from_m
     return view_m
@@ -56,17 +65,17 @@ def decision(cells: np.ndarray, centres: list[tuple[int, int]], view_m: np.ndarr
     prior = Prior(grid, Drift((0.0, 0.0), (0.0, 0.0), 0.0), tuple(xy(c) for c in centres), (1.0,) * len(centres))
     rows, cols = cells.shape
     seen = seen_west_of(0) if view_m is None else view_m
-    obs = Observation(grid, (slice(0, rows), slice(0, cols)), ROBOT, xy(ROBOT), 0.0, (), ("table",), prior, 5,
+    obs = Observation(grid, (slice(0, rows), slice(0, cols)), ROBOT, xy(ROBOT), 0.0, (), ("bed",) * len(centres), prior, 5,
                       np.array([ROBOT]), seen)
     return Decision(obs)
 
 
 def plan(
     cells: np.ndarray, centres: list[tuple[int, int]], view_m: np.ndarray | None = None,
-    config: BeliefConfig = BeliefConfig(),
+    config: BeliefConfig = BeliefConfig(), robot: RobotModel = FIXED,
 ) -> BeliefPlanner:
     d = decision(cells, centres, view_m)
-    planner = BeliefPlanner(NearestFrontier(), config=config)
+    planner = BeliefPlanner(NearestFrontier(), config=config, robot=robot)
     planner.reset(d.obs, np.random.default_rng(0))
     planner.last = planner.plan(d)  # type: ignore[attr-defined]
     return planner
@@ -83,7 +92,7 @@ def test_an_unexplored_hall_sends_the_robot_to_the_nearer_pvp_facing_its_table()
     # Within 1.6 m of the west table, looking at it.
     assert math.hypot(goal[0] - 20, goal[1] - 15) <= 16 and goal[1] < 47
     # The table is the only landmark within 1.6 m of the goal, so the view is centred on it.
-    look = p.last.look_at_xy
+    look = p.last.subgoal.look_at_xy
     x, y = xy(goal)
     assert look is not None
     assert math.atan2(look[1] - y, look[0] - x) == pytest.approx(math.atan2(2.05 - y, 1.55 - x), abs=math.radians(3))
@@ -104,21 +113,49 @@ def test_a_view_takes_in_the_most_landmark_mass_one_40_degree_cone_holds() -> No
 
 
 def test_unnoticed_chance_falls_with_the_view_distance() -> None:
-    planner = BeliefPlanner(NearestFrontier())
+    planner = BeliefPlanner(NearestFrontier(), robot=FIXED)
+    planner.reset(decision(hall(), [WEST_PVP]).obs, np.random.default_rng(0))
     miss = planner.miss_probability(np.array([0.5, 1.6, 1.7, 2.4, 3.2, np.inf]))
-    # 0 within recognition; 1 - (0.95 + (0.35 - 0.95) t) with t = (r - 1.6) / 1.6; 1 if never seen.
-    assert np.allclose(miss, [0.0, 0.0, 0.0875, 0.35, 0.65, 1.0])
+    # 0 within recognition; 1 - 0.95 / (1 + exp((r - 3.2) / 0.3)) beyond: at 1.7 m
+    # 1 - 0.95 / (1 + e^-5) = 0.056358, at 2.4 m 1 - 0.95 / (1 + e^-2.667) = 0.111721, at 3.2 m
+    # 1 - 0.475; 1 if never seen.
+    assert miss == pytest.approx([0.0, 0.0, 0.056358, 0.111721, 0.525, 1.0], abs=1e-6)
+    # The recognition radius is the robot model's: at 1 m, a view from 1.3 m is no longer certain
+    # (1 - 0.95 / (1 + e^-6.333) = 0.051684).
+    near = BeliefPlanner(NearestFrontier(), robot=replace(FIXED, recognition_radius_m=1.0))
+    near.reset(decision(hall(), [WEST_PVP]).obs, np.random.default_rng(0))
+    assert near.miss_probability(np.array([0.9, 1.3])) == pytest.approx([0.0, 0.051684], abs=1e-6)
+
+
+def test_detection_of_a_landmark_is_the_detection_models() -> None:
+    # Without the detectability factor: one logistic per footprint. A garbage can (0.45 x 0.37 m,
+    # diagonal 0.58258 m) has range 1.74774 m: p(3.2 m) = 0.95 / (1 + exp(4.84086)) = 0.007446.
+    # Two candidates: the mean of their landmarks', (0.475 + 0.007446) / 2.
+    assert landmark_detection_probability(FIXED, ["bed"], 3.2) == pytest.approx(0.475)
+    assert landmark_detection_probability(FIXED, ["garbage can"], 3.2) == pytest.approx(0.007446, abs=1e-6)
+    assert landmark_detection_probability(FIXED, ["bed", "garbage can"], 3.2) == pytest.approx(0.241223, abs=1e-6)
+    # A label the table lacks: the mean over every table footprint, clipped to [0.8, 3.2] m of range.
+    from alcon.world.object_table import load_object_table
+
+    ranges = np.array([min(max(3.0 * math.hypot(*t.size_xy_m), 0.8), 3.2) for t in load_object_table()])
+    mean = float(np.mean(0.95 / (1.0 + np.exp((2.0 - ranges) / 0.3))))
+    assert landmark_detection_probability(FIXED, ["closet"], 2.0) == pytest.approx(mean)
+    # With the default factor (log-normal, sigma 0.3): its mean, here against 400k draws of
+    # p = 0.95 / (1 + exp((2.4 - min(3.2 f, 3.2)) / 0.3)) for the bed (Monte Carlo error 3e-4).
+    f = np.exp(0.3 * np.random.default_rng(5).standard_normal(400_000))
+    expected = float(np.mean(0.95 / (1.0 + np.exp((2.4 - np.minimum(3.2 * f, 3.2)) / 0.3))))
+    assert landmark_detection_probability(RobotModel(), ["bed"], 2.4) == pytest.approx(expected, abs=2e-3)
 
 
 def test_negative_information_moves_the_subgoal_away_from_a_seen_region() -> None:
     # Having looked at the whole west half from close by without recognising the target sends
     # the robot east, although the west PVP is nearer ...
     assert plan(hall(), [WEST_PVP, EAST_PVP], seen_west_of(50)).last.cell[1] > 60
-    # ... because the west PVP keeps 1 - 0.99 = 1% of its weight (its table, the only possible
-    # landmark within 1.6 m, was seen from 1 m), the east one 1 - 0.99 * (1 - 0.65) = 65.35%
-    # (its table seen from 3.2 m only).
+    # ... because the west PVP keeps 1 - 0.99 = 1% of its weight (its landmark, the only possible
+    # one within 1.6 m, was seen from 1 m), the east one 1 - 0.99 * (1 - 0.525) = 52.975%
+    # (its landmark seen from 3.2 m only).
     p = plan(hall(), [WEST_PVP, EAST_PVP], seen_west_of(50))
-    assert belief_at(p, WEST_PVP) == pytest.approx(0.01) and belief_at(p, EAST_PVP) == pytest.approx(0.6535)
+    assert belief_at(p, WEST_PVP) == pytest.approx(0.01) and belief_at(p, EAST_PVP) == pytest.approx(0.52975)
 
 
 def test_no_pvp_on_or_next_to_an_obstacle_nor_inside_a_closed_pocket() -> None:
@@ -148,7 +185,8 @@ def test_the_monitor_fires_on_a_wrong_prior_and_not_on_a_right_one() -> None:
 def test_after_a_failed_prior_the_fallback_plans() -> None:
     planner = plan(hall(east_open=True), [WEST_PVP], seen_west_of(60))
     d = decision(hall(east_open=True), [WEST_PVP], seen_west_of(60))
-    assert planner.plan(d) == NearestFrontier().choose(d)
+    got, want = planner.plan(d), NearestFrontier().choose(d)
+    assert want.subgoal is not None and (got.subgoal, got.reason) == (want.subgoal, "recovery")
 
 
 def test_multi_pvp_success_counts_any_candidate() -> None:

@@ -8,10 +8,13 @@ import numpy as np
 import pytest
 
 from alcon.sim.detection import DetectionConfig, Detector
+from alcon.sim.robot import RobotModel
+from alcon.sim.sensor import FovConfig
 from alcon.world.grid import FREE, Grid
 from alcon.world.workspace import Room, Workspace, WorldObject
 
-SURE = DetectionConfig(p_max=1.0, falloff_m=1e-3)
+ROBOT = RobotModel()
+SURE = RobotModel(detection=DetectionConfig(p_max=1.0, falloff_m=1e-3))
 """Detection certain inside the range, impossible outside: no luck involved."""
 
 
@@ -33,7 +36,7 @@ def workspace() -> Workspace:
 
 
 def test_detection_range_scales_with_size_and_is_clipped() -> None:
-    det = Detector(workspace())
+    det = Detector(workspace(), ROBOT)
     ids = np.array([0, 1, 2])
     # p = 0.95 / (1 + exp((d - range) / 0.3)); at d = range it is 0.475.
     at_range = det.detection_probability(ids, np.array([1.5, 3.2, 0.8]))
@@ -45,6 +48,18 @@ def test_detection_range_scales_with_size_and_is_clipped() -> None:
     assert far[1] == pytest.approx(0.95 / (1 + math.exp(-0.2 / 0.3)))  # large box 3 m away: 0.63
     # Larger objects are detected from farther away.
     assert far[1] > far[0]
+
+
+def test_the_detection_range_is_capped_by_the_robots_fov_range() -> None:
+    # The bed's own range, 3 x 2.24 m, exceeds any sensor: the FOV range caps it. With a 2 m FOV,
+    # p(2 m) = 0.475 and p(1.7 m) = 0.95 / (1 + e^-1) = 0.69451; with the default 3.2 m FOV,
+    # p(2 m) = 0.95 / (1 + e^-4) = 0.93291.
+    short = Detector(workspace(), RobotModel(fov=FovConfig(range_m=2.0), recognition_radius_m=1.6))
+    assert short.detection_probability(np.array([1, 1]), np.array([2.0, 1.7])) == pytest.approx([0.475, 0.69451], abs=1e-5)
+    assert Detector(workspace(), ROBOT).detection_probability(np.array([1]), np.array([2.0]))[0] == pytest.approx(0.93291, abs=1e-5)
+    # The factor stretches the range only up to the cap: a sofa (range 1.5 m) with factor 2 reaches 2 m, not 3 m.
+    stretched = short.detection_probability(np.array([0]), np.array([2.0]), factor=np.array([2.0]))
+    assert stretched[0] == pytest.approx(0.475)
 
 
 def test_an_object_is_detected_only_when_one_of_its_cells_is_visible() -> None:
@@ -82,7 +97,7 @@ def test_missed_detections_follow_p_max() -> None:
     hits = 0
     n = 600
     for seed in range(n):
-        det = Detector(ws)
+        det = Detector(ws, ROBOT)
         det.update(cells, np.array([1.85, 0.85]), 0, np.random.default_rng(seed))  # inside the box: p = 0.9436
         hits += 2 in det.objects
     p = 0.95 / (1 + math.exp(-0.8 / 0.3))
@@ -106,7 +121,7 @@ def room_cells(rows: range, cols: range) -> np.ndarray:
 
 def test_room_is_detected_at_the_centroid_of_what_was_seen_once_30_percent_is_seen() -> None:
     ws = workspace()
-    det = Detector(ws)
+    det = Detector(ws, ROBOT)
     rng = np.random.default_rng(0)
     robot = np.array([0.5, 0.5])
     det.update(room_cells(range(0, 2), range(0, 10)), robot, 0, rng)  # 20 of 100 cells
@@ -127,7 +142,7 @@ def test_room_is_detected_at_the_centroid_of_what_was_seen_once_30_percent_is_se
 
 def test_a_small_room_needs_the_minimum_cell_count_and_unknown_rooms_are_never_cues() -> None:
     ws = workspace()
-    det = Detector(ws)
+    det = Detector(ws, ROBOT)
     rng = np.random.default_rng(0)
     # Room 3 has 40 cells: 30% is 12, but 20 cells are required.
     det.update(room_cells(range(0, 1), range(20, 30)) , np.zeros(2), 0, rng)

@@ -120,7 +120,7 @@ def test_line_of_sight_agrees_with_visible_cells() -> None:
         sector = as_set(FovSensor(np.zeros_like(opaque), RES).visible_cells((30, 30), yaw)) - {(30, 30)}
         to = np.array(sorted(sector))
         los = sensor.line_of_sight(np.tile([30, 30], (len(to), 1)), to)
-        assert {tuple(c) for c, v in zip(to.tolist(), los) if v} == seen - {(30, 30)}
+        assert {tuple(c) for c, v in zip(to.tolist(), los, strict=True) if v} == seen - {(30, 30)}
         assert 0 < los.sum() < len(to)  # the random obstacles hide some cells, not all
 
 

@@ -20,6 +20,8 @@ inputs through :mod:`alcon.learning.crop`, the same code inference uses.
   floors) are cut to a random window of that size around a free cell first. One crop in five is then
   enlarged to a random side of up to 80 m around the original box, as when the internal map of a
   large floor reaches further: the models see crops of about 10–80 m (0.04–0.33 m per pixel).
+- **Disks.** Drawn by :func:`alcon.semantics.score_map.draw_disk`, the function the planners draw
+  their score maps with: a cell whose centre lies on the rim is inside in training as at inference.
 - **Margins [paper].** Every mask is padded with non-free cells so that no disk is clipped by the
   grid border (the paper pre-expands the map by 3 m for the same reason).
 - **Augmentation [paper DA, details ours].** Disk jitter (radius × U(0.9, 1.1), value ± 20, order
@@ -40,11 +42,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from alcon.learning.crop import CropTransform, input_crop
+from alcon.semantics.score_map import ON_VALUES, draw_disk
 
 DISK_RADIUS_M: float = 2.0
 """r′ [paper]."""
-ON_VALUES: tuple[int, int, int] = (255, 150, 50)
-"""Disk values of the ON score map, top first [paper]."""
 TRAIN_SEED_BASE: int = 1_000_000
 """Procedural training homes use seeds from here on, apart from the benchmark's small seeds."""
 
@@ -100,22 +101,6 @@ class Sample:
 # --------------------------------------------------------------------------- score maps
 
 
-def _draw_disk(arr: NDArray[np.uint8], centre_rc: NDArray[np.float64], radius: float, value: int) -> None:
-    """Max-composite a disk (cells whose centre is within ``radius`` cells of ``centre_rc``)."""
-    r, c = float(centre_rc[0]), float(centre_rc[1])
-    r0 = max(int(np.ceil(r - radius)), 0)
-    r1 = min(int(np.floor(r + radius)) + 1, arr.shape[0])
-    c0 = max(int(np.ceil(c - radius)), 0)
-    c1 = min(int(np.floor(c + radius)) + 1, arr.shape[1])
-    if r1 <= r0 or c1 <= c0:
-        return
-    dr = (np.arange(r0, r1) - r)[:, None]
-    dc = (np.arange(c0, c1) - c)[None, :]
-    inside = dr * dr + dc * dc <= radius * radius
-    view = arr[r0:r1, c0:c1]
-    np.maximum(view, np.where(inside, np.uint8(value), np.uint8(0)), out=view)
-
-
 def _free_cells(free_mask: NDArray[np.bool_]) -> NDArray[np.intp]:
     idx = np.flatnonzero(free_mask)
     if idx.size == 0:
@@ -133,7 +118,7 @@ def on_score_map(
     rng: np.random.Generator,
     *,
     radius_m: float = DISK_RADIUS_M,
-    values: tuple[int, int, int] = ON_VALUES,
+    values: tuple[int, ...] = ON_VALUES,
     min_sep_m: float = 1.0,
     resolution_m: float = 0.1,
     radius_jitter: float = 0.0,
@@ -158,8 +143,8 @@ def on_score_map(
         centres.append(np.array([cell // width, cell % width], dtype=float))
     vals = _jitter_values(values, value_jitter, rng)
     score = np.zeros(free.shape, np.uint8)
-    for rc, v in zip(centres, vals):
-        _draw_disk(score, rc, _jittered(rng, radius_m, radius_jitter, resolution_m), v)
+    for rc, v in zip(centres, vals, strict=True):
+        draw_disk(score, rc, _jittered(rng, radius_m, radius_jitter, resolution_m), v)
     return score, centres[0]
 
 
@@ -204,7 +189,7 @@ def alc_score_map(
     rpg = np.array([cell // width + rho * np.sin(theta), cell % width + rho * np.cos(theta)])
     score = np.zeros(free.shape, np.uint8)
     v = _jitter_values([value], value_jitter, rng)[0]
-    _draw_disk(score, rpg, _jittered(rng, radius_m, radius_jitter, resolution_m), v)
+    draw_disk(score, rpg, _jittered(rng, radius_m, radius_jitter, resolution_m), v)
     return score, rpg
 
 

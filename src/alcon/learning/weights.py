@@ -9,7 +9,8 @@
      "config": {...TrainConfig...}, "train_time_s": .., "data_time_s": .., "history": [...],
      "torch_version": "..", "alcon_version": "..", "created_utc": "..", "sha256": "<of the .safetensors file>"}
 
-Both are written atomically (temporary file in the same folder, then rename).
+Both are written atomically by :func:`alcon._io.atomic_write_bytes` (temporary file in the same
+folder, then rename; the usual ``0o666`` less the umask), the folder created first if need be.
 
 **Loading never unpickles.** :func:`load_model` reads the file's bytes once, checks their SHA-256
 against the sidecar, and only then parses them with :func:`safetensors.torch.load` (a flat tensor
@@ -28,8 +29,6 @@ from __future__ import annotations
 import datetime as _dt
 import hashlib
 import json
-import os
-import tempfile
 import threading
 from dataclasses import asdict
 from importlib import resources
@@ -40,6 +39,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from alcon._extras import require
+from alcon._io import atomic_write_bytes
 from alcon.errors import AlconError
 
 FORMAT = "alcon.weights/1"
@@ -53,24 +53,6 @@ def sidecar_path(path: str | Path) -> Path:
     """``NAME.json`` beside ``NAME.safetensors``."""
     p = Path(path)
     return p.with_suffix(".json")
-
-
-def _atomic_write(path: Path, data: bytes) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-            f.flush()
-            os.fsync(f.fileno())
-        os.chmod(tmp, 0o644)  # mkstemp makes 0600; weights are meant to be shared
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise
 
 
 def save_model(path: str | Path, result: Any) -> Path:
@@ -88,7 +70,8 @@ def save_model(path: str | Path, result: Any) -> Path:
     tensors.update({f"critic.{k}": v.detach().contiguous().cpu() for k, v in result.critic.state_dict().items()})
     arch = {"actor": result.actor.architecture(), "critic": result.critic.architecture()}
     data = st.save(tensors, metadata={"format": FORMAT, "kind": result.config.kind, "architecture": json.dumps(arch)})
-    _atomic_write(path, data)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    atomic_write_bytes(path, data)
     sidecar = {
         "format": FORMAT,
         "kind": result.config.kind,
@@ -105,7 +88,7 @@ def save_model(path: str | Path, result: Any) -> Path:
         "created_utc": _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ"),
         "sha256": hashlib.sha256(data).hexdigest(),
     }
-    _atomic_write(sidecar_path(path), (json.dumps(sidecar, indent=1, sort_keys=False) + "\n").encode())
+    atomic_write_bytes(sidecar_path(path), (json.dumps(sidecar, indent=1, sort_keys=False) + "\n").encode())
     return path
 
 

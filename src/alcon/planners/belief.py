@@ -6,11 +6,17 @@ A belief over the PVP's true position, in the internal map's frame:
   or the internal map calls free weigh 1, unseen cells the prior calls blocked
   ``unknown_weight`` (the prior is drifted), cells neither map has seen ``outside_weight``, cells
   known to be blocked 0;
-* **negative information**: the PVP sees its landmark within 1.6 m, and a landmark seen from r
-  metres is detected (and approached) with a probability that falls with r, or recognised outright
-  within 1.6 m (SPEC §3). So a mapped PVP cell keeps only the share of the possible landmark
-  cells around it (obstacles, and unknown cells at the mapped area's edge) that could still have
-  gone unnoticed, from the closest distance each was seen (``Observation.view_distance_m``);
+* **negative information**: the PVP sees its landmark within the recognition radius (1.6 m), and
+  a landmark seen from r metres is detected (and approached) with a probability that falls with r,
+  or recognised outright within 1.6 m (SPEC §3). So a mapped PVP cell keeps only the share of the
+  possible landmark cells around it (obstacles, and unknown cells at the mapped area's edge) that
+  could still have gone unnoticed, from the closest distance each was seen
+  (``Observation.view_distance_m``). [ours] The chance of detection from r is the robot's own
+  detection model (:class:`~alcon.sim.robot.RobotModel`), not a separate guess: one view of the
+  whole landmark, averaged over the model's per-episode detectability factor (the planner does
+  not know it) and over the landmark's size, which is the object table's footprint of the target
+  label (:func:`alcon.world.object_table.load_object_table`), or, for a label the table lacks,
+  every table footprint alike; with several candidates, the mean over their landmarks;
 * **semantic likelihood**: the TFP score map, blurred over 2 m, multiplies the weight by
   ``1 + semantic_gain · score/255``.
 
@@ -30,11 +36,12 @@ semantic factor) while no target is seen, and hands over to the ON planner (reco
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
+from functools import lru_cache
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 from scipy import ndimage, signal
 from scipy.spatial import cKDTree
 
@@ -43,9 +50,10 @@ from alcon.planners.learned import window_with_disks
 from alcon.planning.decision import Decision, Subgoal
 from alcon.semantics.score_map import draw_disk
 from alcon.sim.observation import Observation
-from alcon.sim.sensor import FovConfig
+from alcon.sim.robot import RobotModel
 from alcon.world.grid import FREE, UNKNOWN
-from alcon.world.traversability import EIGHT_CONNECTED, ROBOT_RADIUS_M, clearance_m
+from alcon.world.object_table import load_object_table
+from alcon.world.traversability import EIGHT_CONNECTED, clearance_m
 
 ScoreFn = Callable[[Observation], NDArray[np.uint8]]
 """Returns the TFP score map over the whole internal grid (drawing the episode's score noise)."""
@@ -59,22 +67,12 @@ class BeliefConfig:
     """Prior weight of a disk cell the internal map has not seen and the prior calls blocked."""
     outside_weight: float = 0.05
     """Prior weight of a disk cell neither map has seen: the prior's unknown is outside the building."""
-    viewpoint_radius_m: float = 1.6
-    """A PVP sees its landmark from within this distance (the recognition range, SPEC §3)."""
-    p_detect_near: float = 0.95
-    """Detection probability of a landmark seen from just beyond 1.6 m."""
-    p_detect_far: float = 0.35
-    """... and from the 3.2 m sensor range. [ours] From the detection model (range 3 x the box
-    diagonal, p_max 0.95) and the diagonals of the benchmark's targets (median 0.86 m: 79%
-    detectable at 2 m, 54% at 2.4 m, 36% at 3.2 m)."""
     seen_discount: float = 0.99
     """How much a fully inspected, landmark-free neighbourhood lowers a PVP cell's weight."""
     semantic_gain: float = 2.0
     """Weight multiplier per unit of blurred TFP score."""
     semantic_blur_m: float = 2.0
     """Radius over which a semantic score supports nearby cells."""
-    sensor_range_m: float = 3.2
-    """The sensor range: nothing is detected from farther."""
     hysteresis: float = 0.1
     """Keep the current goal unless its value falls more than this fraction below the best."""
     failure_mass: float = 0.05
@@ -93,8 +91,6 @@ class BeliefConfig:
     development seeds 22 and 23."""
     block_m: float = 0.3
     """PVP hypotheses are summed into blocks, and visit goals spaced, this far apart."""
-    fov_deg: float = FovConfig.fov_deg
-    """The camera's opening: a visit looks at the best cone of this width."""
     tried_radius_cells: float = 5.0
     """Visit goals are not set again within this many cells of a reached one that did not help."""
     visit_progress: float = 0.01
@@ -112,19 +108,57 @@ def _conv(a: NDArray[np.float64], kernel: NDArray[np.float64]) -> NDArray[np.flo
     return np.maximum(signal.fftconvolve(a, kernel, mode="same"), 0.0)
 
 
+DETECTION_TABLE_STEP_M: float = 0.01
+"""Spacing of the tabulated landmark detection probability; interpolating in it is off by under 1e-5."""
+
+
+def landmark_detection_probability(robot: RobotModel, labels: Sequence[str], distance_m: ArrayLike) -> NDArray[np.float64]:
+    """Chance that one view from ``distance_m`` detects the landmark of candidates with ``labels``.
+
+    [ours] The robot's detection model for a wholly visible object of unknown detectability
+    (:meth:`RobotModel.expected_detection_probability`), its size the object table's footprint of
+    the label, or every table footprint alike for a label the table lacks (and for no label); the
+    mean over the candidates. Derived from the model and the packaged table, tuned on nothing.
+    """
+    footprints = {t.label: t.size_xy_m for t in load_object_table()}
+    every = np.array([math.hypot(*size) for size in footprints.values()])
+    dist = np.asarray(distance_m, dtype=np.float64)
+    total = np.zeros(dist.shape)
+    for label in labels or ("",):
+        diags = np.array([math.hypot(*footprints[label])]) if label in footprints else every
+        total += robot.expected_detection_probability(diags[:, None], dist.reshape(1, -1)).mean(axis=0).reshape(dist.shape)
+    return total / max(len(labels), 1)
+
+
+@lru_cache(maxsize=64)
+def _detection_table(robot: RobotModel, labels: tuple[str, ...]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """:func:`landmark_detection_probability` from the recognition radius to the FOV range, every
+    :data:`DETECTION_TABLE_STEP_M`: ``(distances_m, probabilities)``."""
+    near, far = robot.recognition_radius_m, robot.fov.range_m
+    distance_m = np.linspace(near, far, max(2, int(round((far - near) / DETECTION_TABLE_STEP_M)) + 1))
+    return distance_m, landmark_detection_probability(robot, labels, distance_m)
+
+
 class BeliefPlanner(Planner):
     """``alcon+``: frontier choice by reachable belief mass per metre, with prior-failure recovery."""
 
     name = "alcon+"
 
-    def __init__(self, fallback: Planner, score_fn: ScoreFn | None = None, config: BeliefConfig = BeliefConfig()):
+    def __init__(
+        self, fallback: Planner, score_fn: ScoreFn | None = None, config: BeliefConfig = BeliefConfig(),
+        robot: RobotModel = RobotModel(),  # noqa: B008 -- a frozen dataclass, shared safely
+    ):
         self.fallback = fallback
         self.score_fn = score_fn
         self.config = config
+        self.robot = robot
+        """The robot model: recognition radius, FOV and detection model of the negative information."""
+        self._labels: tuple[str, ...] = ()
 
     def reset(self, obs: Observation, rng: np.random.Generator) -> None:
         super().reset(obs, rng)
         self.fallback.reset(obs, rng)
+        self._labels = tuple(obs.target_labels)
         self.prior_failed = False
         self._initial_mass: float | None = None
         self._goal: tuple[int, int] | None = None
@@ -139,20 +173,19 @@ class BeliefPlanner(Planner):
     def miss_probability(self, view_distance_m: NDArray[np.float64]) -> NDArray[np.float64]:
         """Chance that a landmark on a cell seen from this distance went unnoticed.
 
-        0 within the recognition range; beyond it, 1 minus the detection probability, which
-        falls linearly from ``p_detect_near`` at 1.6 m to ``p_detect_far`` at the sensor range.
+        0 within the recognition radius; beyond it, 1 minus :func:`landmark_detection_probability`
+        for the episode's target labels (interpolated in its table); 1 where never seen.
         """
-        c = self.config
-        t = np.clip((view_distance_m - c.viewpoint_radius_m) / (c.sensor_range_m - c.viewpoint_radius_m), 0.0, 1.0)
-        p_detect = c.p_detect_near + (c.p_detect_far - c.p_detect_near) * t
-        return np.where(view_distance_m <= c.viewpoint_radius_m, 0.0,
-                        np.where(np.isfinite(view_distance_m), 1.0 - p_detect, 1.0))
+        distance_m, p_detect = _detection_table(self.robot, self._labels)
+        d = np.asarray(view_distance_m, dtype=np.float64)
+        return np.where(d <= self.robot.recognition_radius_m, 0.0,
+                        np.where(np.isfinite(d), 1.0 - np.interp(d, distance_m, p_detect), 1.0))
 
     def update_belief(self, decision: Decision) -> NDArray[np.float64]:
         """Recompute the PVP belief over its window; returns it (also kept as ``self.belief``).
 
-        Also keeps ``self.target_belief``: each PVP cell's mass spread over the cells within
-        1.6 m of it that could hold its landmark unnoticed, in proportion to that chance.
+        Also keeps ``self.target_belief``: each PVP cell's mass spread over the cells within the
+        recognition radius of it that could hold its landmark unnoticed, in proportion to that chance.
         """
         c = self.config
         obs = decision.obs
@@ -164,13 +197,13 @@ class BeliefPlanner(Planner):
         rr, cc = np.mgrid[window]
         xy = obs.internal.cell_to_world(np.stack([rr, cc], axis=-1))
         disk = np.zeros(cells.shape, dtype=bool)
-        for (px, py), k in zip(obs.prior.predictions_xy, obs.prior.k_m):
+        for (px, py), k in zip(obs.prior.predictions_xy, obs.prior.k_m, strict=True):
             disk |= np.hypot(xy[..., 0] - px, xy[..., 1] - py) <= max(k, res)
         known_free = cells == FREE
         unknown = cells == UNKNOWN
         occupied = ~known_free & ~unknown
         # A PVP is a traversable cell: none on or next to a known obstacle.
-        blocked = clearance_m(occupied, res) < ROBOT_RADIUS_M
+        blocked = clearance_m(occupied, res) < self.robot.radius_m
         weight = np.select(
             [blocked, known_free | (prior_cells == FREE), prior_cells == UNKNOWN],
             [0.0, 1.0, c.outside_weight], c.unknown_weight,
@@ -189,7 +222,7 @@ class BeliefPlanner(Planner):
         # Only a PVP cell the robot has mapped is judged: its landmark must be one of the
         # obstacles around it, or lie in unknown space right at the mapped area's edge (deeper
         # unknown cells are inside walls, or beyond them).
-        kernel = _disk(c.viewpoint_radius_m / res)
+        kernel = _disk(self.robot.recognition_radius_m / res)
         holder = occupied | edge
         unnoticed = holder * self.miss_probability(obs.view_distance_m[window])
         n_holder = _conv(holder.astype(float), kernel)
@@ -235,11 +268,11 @@ class BeliefPlanner(Planner):
         goals = np.concatenate([frontier_cells, visit_cells])
         if not len(goals):
             return NOTHING
-        assert self.target_belief is not None
+        assert self.belief is not None and self.target_belief is not None
         rows, cols = np.nonzero(self.target_belief)
         gain, look_rad = best_views(
             visit_cells, np.stack([rows, cols], axis=-1) + self.belief_offset, self.target_belief[rows, cols],
-            c.viewpoint_radius_m / decision.resolution_m, c.fov_deg,
+            self.robot.recognition_radius_m / decision.resolution_m, self.robot.fov.fov_deg,
         )
         value = np.concatenate([self._value(decision, frontier_cells, frontier_m), gain / (visit_m + c.cost_offset_m)])
         best = int(np.argmax(value))
@@ -266,8 +299,9 @@ class BeliefPlanner(Planner):
         padded[:h, :w] = self.belief
         blocks = padded.reshape(padded.shape[0] // b, b, padded.shape[1] // b, b).sum(axis=(1, 3))
         rows, cols = np.nonzero(blocks)
-        centres = np.stack([rows, cols], axis=-1) * b + (b - 1) / 2.0 + self.belief_offset
-        return centres, blocks[rows, cols]
+        centres = (np.stack([rows, cols], axis=-1) * b + (b - 1) / 2.0 + self.belief_offset).astype(np.float64, copy=False)
+        masses: NDArray[np.float64] = blocks[rows, cols]
+        return centres, masses
 
     def _value(self, decision: Decision, goals: NDArray[np.int64], dist_m: NDArray[np.float64]) -> NDArray[np.float64]:
         """Belief mass per metre of cost: ``sum_p b(p) / (w d(g) + |g - p| + 1 m)`` for each
@@ -305,9 +339,9 @@ class BeliefPlanner(Planner):
 
     def _visit_candidates(self, decision: Decision) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
         """Reachable known-free cells, on a ``block_m`` lattice, that may be the PVP and have
-        possibly unnoticed landmark cells within 1.6 m: going there and looking at them is a
-        goal of its own [ours] (the oracle, too, goes to a reachable PVP directly)."""
-        assert self.belief is not None
+        possibly unnoticed landmark cells within the recognition radius: going there and looking at
+        them is a goal of its own [ours] (the oracle, too, goes to a reachable PVP directly)."""
+        assert self.belief is not None and self.target_belief is not None
         c = self.config
         step = max(1, int(round(c.block_m / decision.resolution_m)))
         dist = decision.field.distance_m
@@ -318,7 +352,7 @@ class BeliefPlanner(Planner):
         local = np.argwhere(ok & lattice)
         cells = decision.to_global(local)
         keep = self._at(self.belief, cells) > 0
-        keep &= self._at(_conv(self.target_belief, _disk(c.viewpoint_radius_m / decision.resolution_m)), cells) > 0
+        keep &= self._at(_conv(self.target_belief, _disk(self.robot.recognition_radius_m / decision.resolution_m)), cells) > 0
         if len(self._tried):
             d2 = ((cells[:, None, :] - self._tried[None, :, :]) ** 2).sum(-1).min(axis=1)
             keep &= d2 > c.tried_radius_cells**2
@@ -357,7 +391,9 @@ def best_views(
     sector = np.floor((angle + math.pi) / (2 * math.pi) * bins).astype(np.int64) % bins
     per_sector = np.bincount(i * bins + sector, weights=mass[j], minlength=len(cells) * bins).reshape(len(cells), bins)
     width = max(1, int(round(fov_deg / (360.0 / bins))))
-    views = sum(np.roll(per_sector, -k, axis=1) for k in range(width))  # views[:, s] spans sectors s .. s+width-1
+    views = per_sector.copy()  # views[:, s] spans sectors s .. s+width-1
+    for k in range(1, width):
+        views += np.roll(per_sector, -k, axis=1)
     first = np.argmax(views, axis=1)
     gain = views[np.arange(len(cells)), first]
     inside = (sector - first[i]) % bins < width

@@ -2,27 +2,32 @@
 
 An object is a candidate when any of its cells is visible. It is then detected with a
 probability that falls with distance relative to its size [ours]: the detection range is
-``range_per_size_m`` times the box diagonal, clipped to ``[min_range_m, sensor range]``, and the
-probability drops smoothly past it. Large objects and rooms are seen from afar, small ones only
-close, as in the paper's kitchen/coffee-maker example. Two refinements [ours]: the size that sets
-the range is scaled by the *visible share* of the object's angular width in this view (an object
-half hidden behind a door frame, or cut by the FOV edge, must be approached closer), and each
-object draws one log-normal *detectability* factor on its range per episode (σ =
-``detectability_sigma``), so that a missed detection tends to repeat from view to view instead of
-being undone by the next view 0.25 m later. A room's type is detected once a share of
-its free cells has been observed, at the centroid of what has been seen of it. The target
-instance itself is recognised by the success rule, not by this model.
+``range_per_size_m`` times the box diagonal, clipped to ``[min_range_m, FOV range]`` (the range of
+the :class:`~alcon.sim.robot.RobotModel`'s field of view), and the probability drops smoothly
+past it. Large objects and rooms are seen from afar, small ones only close, as in the paper's
+kitchen/coffee-maker example. Two refinements [ours]: the size that sets the range is scaled by
+the *visible share* of the object's angular width in this view (an object half hidden behind a
+door frame, or cut by the FOV edge, must be approached closer), and each object draws one
+log-normal *detectability* factor on its range per episode (σ = ``detectability_sigma``), so that
+a missed detection tends to repeat from view to view instead of being undone by the next view
+0.25 m later. A room's type is detected once a share of its free cells has been observed, at the
+centroid of what has been seen of it. The target instance itself is recognised by the success
+rule, not by this model.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from alcon.world.workspace import Workspace
+
+if TYPE_CHECKING:  # robot.py builds on this module's DetectionConfig
+    from alcon.sim.robot import RobotModel
 
 
 @dataclass(frozen=True)
@@ -41,12 +46,25 @@ class DetectionConfig:
     """Share of a room's free cells that must be observed before its type is detected."""
     room_min_cells: int = 20
     """A room cue also needs at least this many observed cells (0.2 m² at 0.1 m)."""
-    max_range_m: float = 3.2
-    """The sensor range."""
     detectability_sigma: float = 0.3
     """σ of the per-episode log-normal factor on each object's range; 0 turns it off."""
     visible_share: bool = True
     """Scale the size by the visible share of the object's angular width."""
+
+    def probability(
+        self, diag_m: ArrayLike, distance_m: ArrayLike, range_cap_m: float,
+        share: ArrayLike | None = None, factor: ArrayLike | None = None,
+    ) -> NDArray[np.float64]:
+        """One view's detection probability of objects of box diagonal ``diag_m`` at ``distance_m``.
+
+        ``share`` scales the size, ``factor`` the range (both default 1); the range never exceeds
+        ``range_cap_m``, the sensor's. The one formula of the model: the simulator draws from it
+        and the planners that reason about missed detections read it.
+        """
+        size_m = np.asarray(diag_m, dtype=np.float64) * (1.0 if share is None else np.asarray(share, dtype=np.float64))
+        range_m = np.clip(self.range_per_size_m * size_m, self.min_range_m, range_cap_m)
+        range_m = np.minimum(range_m * (1.0 if factor is None else np.asarray(factor, dtype=np.float64)), range_cap_m)
+        return np.asarray(self.p_max / (1.0 + np.exp((np.asarray(distance_m, dtype=np.float64) - range_m) / self.falloff_m)))
 
 
 @dataclass
@@ -72,7 +90,8 @@ class Detector:
     """Accumulates detections over an episode."""
 
     workspace: Workspace
-    config: DetectionConfig = DetectionConfig()
+    robot: RobotModel
+    """The robot's detection model and the FOV range that caps it."""
     objects: dict[int, Detection] = field(default_factory=dict)
     rooms: dict[int, Detection] = field(default_factory=dict)
     factors: dict[int, float] = field(default_factory=dict)
@@ -82,11 +101,9 @@ class Detector:
         ws = self.workspace
         self._object_id = ws.object_id_map()
         self._diag_m = np.array([math.hypot(*o.size_xy) for o in ws.objects])
-        c = self.config
-        self._range_m = np.clip(c.range_per_size_m * self._diag_m, c.min_range_m, c.max_range_m)
         if ws.room_ids is not None and ws.rooms:
             free = ws.grid.free
-            self._room_total = np.bincount(ws.room_ids[free].ravel(), minlength=len(ws.rooms) + 1)
+            self._room_total: NDArray[np.int64] | None = np.bincount(ws.room_ids[free].ravel(), minlength=len(ws.rooms) + 1)
             self._room_seen = np.zeros_like(self._room_total)
             self._room_sum = np.zeros((len(ws.rooms) + 1, 2))
             self._room_seen_mask = np.zeros(ws.grid.shape, dtype=bool)
@@ -100,17 +117,12 @@ class Detector:
         share: NDArray[np.float64] | None = None,
         factor: NDArray[np.float64] | None = None,
     ) -> NDArray[np.float64]:
-        """Per-view probability; ``share`` scales the size, ``factor`` the range (both default 1)."""
-        c = self.config
-        if share is None and factor is None:
-            range_m = self._range_m[object_ids]
-        else:
-            size = self._diag_m[object_ids] * (1.0 if share is None else share)
-            range_m = np.clip(c.range_per_size_m * size, c.min_range_m, c.max_range_m)
-            range_m = np.minimum(range_m * (1.0 if factor is None else factor), c.max_range_m)
-        return c.p_max / (1.0 + np.exp((distance_m - range_m) / c.falloff_m))
+        """Per-view probability of workspace objects; ``share`` scales the size, ``factor`` the range (both default 1)."""
+        return self.robot.detection_probability(self._diag_m[object_ids], distance_m, share, factor)
 
-    def _visible_share(self, ids: NDArray[np.int64], cells: NDArray[np.int64], cell_ids: NDArray[np.int64], robot_xy: NDArray[np.float64]) -> NDArray[np.float64]:
+    def _visible_share(
+        self, ids: NDArray[np.int64], cells: NDArray[np.int64], cell_ids: NDArray[np.int64], robot_xy: NDArray[np.float64]
+    ) -> NDArray[np.float64]:
         """Angular width of each object's visible cells over that of its whole box, in [0, 1]."""
         ws = self.workspace
         res = ws.grid.resolution_m
@@ -136,7 +148,7 @@ class Detector:
     ) -> None:
         """Detect objects and rooms from one view (``visible`` cells, robot at ``robot_xy``)."""
         ws = self.workspace
-        c = self.config
+        c = self.robot.detection
         cell_ids = self._object_id[visible[:, 0], visible[:, 1]].astype(np.int64)
         ids = np.unique(cell_ids)
         ids = np.array([i for i in ids if i >= 0 and int(i) not in self.objects], dtype=np.int64)
@@ -158,7 +170,8 @@ class Detector:
 
     def _update_rooms(self, visible: NDArray[np.int64], decision: int) -> None:
         ws = self.workspace
-        assert ws.room_ids is not None
+        total = self._room_total
+        assert ws.room_ids is not None and total is not None
         fresh = visible[~self._room_seen_mask[visible[:, 0], visible[:, 1]]]
         fresh = fresh[ws.grid.free[fresh[:, 0], fresh[:, 1]]]
         if len(fresh) == 0:
@@ -170,12 +183,12 @@ class Detector:
         self._room_seen += np.bincount(rid, minlength=n_rooms)
         self._room_sum[:, 0] += np.bincount(rid, weights=xy[:, 0], minlength=n_rooms)
         self._room_sum[:, 1] += np.bincount(rid, weights=xy[:, 1], minlength=n_rooms)
-        c = self.config
+        c = self.robot.detection
         for r in np.unique(rid):
             if r == 0 or ws.rooms[r - 1].type == "unknown":
                 continue
             seen = self._room_seen[r]
-            if seen < c.room_min_cells or seen < c.room_share * self._room_total[r]:
+            if seen < c.room_min_cells or seen < c.room_share * total[r]:
                 continue
             centre = (float(self._room_sum[r, 0] / seen), float(self._room_sum[r, 1] / seen))
             side = math.sqrt(seen) * ws.grid.resolution_m

@@ -129,17 +129,21 @@ def _uniform_in_disk(rng: np.random.Generator, r_min: float, r_max: float) -> np
 def _predict(scene: Scene, pvp_cell: np.ndarray, k_m: float, failed: bool, rng: np.random.Generator) -> np.ndarray:
     """Predicted PVP: within K normally; at 2-4 K or from another room on a failure (SPEC §4.7)."""
     frame = scene.grid.frame
-    pvp_xy = frame.cell_to_world(pvp_cell)
+    pvp_xy: np.ndarray = frame.cell_to_world(pvp_cell)
+    pred_xy: np.ndarray
     if not failed:
-        return pvp_xy + _uniform_in_disk(rng, 0.0, k_m)
+        pred_xy = pvp_xy + _uniform_in_disk(rng, 0.0, k_m)
+        return pred_xy
     ws = scene.workspace
     if ws.room_ids is not None and rng.random() < 0.5:
         own = ws.room_ids[pvp_cell[0], pvp_cell[1]]
         other = scene.traversable & (ws.room_ids > 0) & (ws.room_ids != own)
         cells = np.argwhere(other)
         if len(cells):
-            return frame.cell_to_world(cells[rng.integers(len(cells))])
-    return pvp_xy + _uniform_in_disk(rng, 2.0 * max(k_m, 0.5), 4.0 * max(k_m, 0.5))
+            pred_xy = frame.cell_to_world(cells[rng.integers(len(cells))])
+            return pred_xy
+    pred_xy = pvp_xy + _uniform_in_disk(rng, 2.0 * max(k_m, 0.5), 4.0 * max(k_m, 0.5))
+    return pred_xy
 
 
 def sample_episode(
@@ -173,9 +177,10 @@ def sample_episode(
         pred = _predict(scene, pvp, k_m, failed, rng)
         rotation = math.radians(float(rng.uniform(-config.prior_rotation_deg, config.prior_rotation_deg)))
         pvp_xy = frame.cell_to_world(pvp)
+        obj = ws.objects[oid]
         targets.append(
             TargetSpec(
-                oid, ws.objects[oid].label, ws.objects[oid].center_xy, ws.objects[oid].size_xy, (int(pvp[0]), int(pvp[1])), (float(pvp_xy[0]), float(pvp_xy[1])),
+                oid, obj.label, obj.center_xy, obj.size_xy, (int(pvp[0]), int(pvp[1])), (float(pvp_xy[0]), float(pvp_xy[1])),
                 k_m, (float(pred[0]), float(pred[1])), rotation, failed,
             )
         )

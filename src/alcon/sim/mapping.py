@@ -34,7 +34,8 @@ class InternalMap:
         b = self._bbox
         b[0], b[1] = min(b[0], int(rows.min())), max(b[1], int(rows.max()))
         b[2], b[3] = min(b[2], int(cols.min())), max(b[3], int(cols.max()))
-        return cells[new]
+        fresh: NDArray[np.int64] = cells[new]
+        return fresh
 
     def known_window(self, margin: int = 2) -> tuple[slice, slice]:
         """Row and column slices of the known area's bounding box plus ``margin`` cells."""
@@ -49,4 +50,5 @@ class InternalMap:
 
     @property
     def known(self) -> NDArray[np.bool_]:
-        return self.grid.cells != UNKNOWN
+        known: NDArray[np.bool_] = self.grid.cells != UNKNOWN
+        return known

@@ -4,6 +4,9 @@ The prior is the ground truth moved by the SLAM drift: a true world point ``x`` 
 prior at ``T(x) = R(theta) (x - pvp) + pvp + e``, so the true PVP appears at the predicted PVP
 ``pvp + e``. The planner gets the moved obstacle grid, the predicted PVP(s) and K, all in the
 internal map's frame.
+
+:func:`write_prior_map` (``alcon maps prior``) writes an episode's drifted obstacle map, in the
+true map's frame, as ROS YAML + PGM for RViz or Nav2 next to the true map.
 """
 
 from __future__ import annotations
@@ -11,11 +14,20 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from functools import cached_property
+from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 from scipy import ndimage
 
+from alcon.errors import AlconError
 from alcon.world.grid import UNKNOWN, Grid
+from alcon.world.map_io import grid_to_rosmap, write_ros_map
+from alcon.world.map_tools import MAP_SUFFIXES
+
+if TYPE_CHECKING:  # episodes.py builds its specs on this module's Prior
+    from alcon.sim.episodes import EpisodeSpec
+    from alcon.sim.scene import Scene
 
 
 @dataclass(frozen=True)
@@ -34,7 +46,8 @@ class Drift:
         c, s = math.cos(self.rotation_rad), math.sin(self.rotation_rad)
         d = np.asarray(world_xy, dtype=float) - self.pvp_xy
         rotated = np.stack([c * d[..., 0] - s * d[..., 1], s * d[..., 0] + c * d[..., 1]], axis=-1)
-        return rotated + np.asarray(self.pvp_xy) + np.asarray(self.offset_xy)
+        moved: np.ndarray = rotated + np.asarray(self.pvp_xy) + np.asarray(self.offset_xy)
+        return moved
 
 
 @dataclass(frozen=True, eq=False)
@@ -63,3 +76,42 @@ class Prior:
             self.truth.cells, inverse, offset=offset, order=0, mode="constant", cval=UNKNOWN
         )
         return Grid(cells.astype(np.uint8), self.truth.frame)
+
+
+@dataclass(frozen=True)
+class PriorExport:
+    """What :func:`write_prior_map` wrote."""
+
+    yaml_path: Path
+    """The prior map's YAML (its PGM lies beside it)."""
+    spec: EpisodeSpec
+    """The episode whose prior it is."""
+
+    def describe(self) -> str:
+        lines = [f"prior map of {self.spec.workspace}, episode {self.spec.episode} (seed {self.spec.seed}): {self.yaml_path}"]
+        for i, t in enumerate(self.spec.targets):
+            failed = ", catastrophic prior failure" if t.prior_failed else ""
+            lines.append(
+                f"  candidate {i}: {t.label} (object {t.object_id}); true PVP ({t.pvp_xy[0]:.2f}, {t.pvp_xy[1]:.2f}) m, "
+                f"predicted ({t.pred_xy[0]:.2f}, {t.pred_xy[1]:.2f}) m, K {t.k_m:.2f} m, "
+                f"rotation {math.degrees(t.rotation_rad):.2f} deg{failed}"
+            )
+        return "\n".join(lines)
+
+
+def check_prior_path(out: str | Path) -> Path:
+    """``out`` as a prior map's YAML path; :class:`AlconError` unless it is a ``.yaml`` in an existing folder."""
+    out = Path(out)
+    if out.suffix.lower() not in MAP_SUFFIXES:
+        raise AlconError("the prior map is written as ROS YAML + PGM: name the output .yaml", source=out)
+    if not out.parent.is_dir():
+        raise AlconError("folder does not exist", source=out.parent)
+    return out
+
+
+def write_prior_map(spec: EpisodeSpec, scene: Scene, out: str | Path) -> PriorExport:
+    """Write ``spec``'s drifted prior obstacle map (:meth:`EpisodeSpec.prior` on ``scene``, the
+    scene it was sampled on) to ``out`` as ROS YAML + PGM, trinary, in the true map's frame."""
+    out = check_prior_path(out)
+    write_ros_map(grid_to_rosmap(spec.prior(scene).grid), out, mode="trinary")
+    return PriorExport(out, spec)

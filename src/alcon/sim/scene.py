@@ -7,14 +7,12 @@ from functools import cached_property
 import numpy as np
 from numpy.typing import NDArray
 
-from alcon.sim.sensor import FovConfig, FovSensor
+from alcon.sim.robot import RobotModel
+from alcon.sim.sensor import FovSensor
 from alcon.world.geodesic import GeodesicField, GridGraph
 from alcon.world.grid import FREE
 from alcon.world.traversability import main_component, traversable_mask
 from alcon.world.workspace import Workspace
-
-SUCCESS_RADIUS_M: float = 1.6
-"""Recognition distance for the target instance (paper)."""
 
 GOAL_FIELD_CACHE: int = 16
 """Goal fields kept per scene (each is one float per cell)."""
@@ -24,15 +22,17 @@ GOAL_FIELD_LIMIT_M: float = 250.0
 
 
 class Scene:
-    """A workspace plus its true traversable area, graph, sensor and success regions."""
+    """A workspace plus its true traversable area, graph, sensor and success regions, all for one robot."""
 
-    def __init__(self, workspace: Workspace, fov: FovConfig = FovConfig()):
+    def __init__(self, workspace: Workspace, robot: RobotModel = RobotModel()):  # noqa: B008 -- a frozen dataclass
         self.workspace = workspace
         self.grid = workspace.grid
-        self.traversable: NDArray[np.bool_] = main_component(traversable_mask(workspace.grid))
+        self.robot = robot
+        """The robot every episode on this scene runs (its simulation detects and recognises with it)."""
+        self.traversable: NDArray[np.bool_] = main_component(traversable_mask(workspace.grid, robot.radius_m))
         """Robot-centre cells of the main 8-connected component (SPEC §2)."""
         self.opaque: NDArray[np.bool_] = workspace.grid.cells != FREE
-        self.sensor = FovSensor(self.opaque, workspace.grid.resolution_m, fov)
+        self.sensor = FovSensor(self.opaque, workspace.grid.resolution_m, robot.fov)
         self.object_id: NDArray[np.int32] = workspace.object_id_map()
         self._regions: dict[int, NDArray[np.int64]] = {}
         self._goal_fields: dict[tuple[int, ...], GeodesicField] = {}
@@ -41,8 +41,8 @@ class Scene:
     def graph(self) -> GridGraph:
         return GridGraph.build(self.traversable, self.grid.resolution_m)
 
-    def success_region(self, object_id: int, radius_m: float = SUCCESS_RADIUS_M) -> NDArray[np.int64]:
-        """``(n, 2)`` traversable cells within ``radius_m`` of the object box that see one of its cells.
+    def success_region(self, object_id: int) -> NDArray[np.int64]:
+        """``(n, 2)`` traversable cells within the recognition radius of the object box that see one of its cells.
 
         Line of sight uses the sensor's own rays, so a robot standing in the region and facing
         the object recognises it (SPEC §5). Only the object's rim cells need testing: a ray to an
@@ -51,6 +51,7 @@ class Scene:
         if object_id in self._regions:
             return self._regions[object_id]
         obj = self.workspace.objects[object_id]
+        radius_m = self.robot.recognition_radius_m
         frame = self.grid.frame
         rows, cols = self.grid.shape
         x0, y0, x1, y1 = obj.bounds_xy
@@ -75,8 +76,9 @@ class Scene:
             cand = cand[seen]
         else:
             cand = cand[:0]
-        self._regions[object_id] = cand
-        return cand
+        region: NDArray[np.int64] = cand
+        self._regions[object_id] = region
+        return region
 
     def goal_field(self, object_ids: list[int]) -> GeodesicField:
         """Geodesic distance to the nearest success region of any of ``object_ids`` (cached).

@@ -57,7 +57,7 @@ class FovSensor:
         dr, dc = np.mgrid[-reach : reach + 1, -reach : reach + 1]
         dist_m = np.hypot(dr, dc) * resolution_m
         keep = (dist_m <= config.range_m + 1e-9) & ((dr != 0) | (dc != 0))
-        self._offsets = np.stack([dr[keep], dc[keep]], axis=-1)
+        self._offsets: NDArray[np.int64] = np.stack([dr[keep], dc[keep]], axis=-1)
         self._angles = np.arctan2(dr[keep], dc[keep])  # rows are +y, cols are +x
         # Samples strictly between the robot and the cell: t in (0, 1), excluding the end cell.
         n_samples = config.samples_per_cell * (reach + 1)
@@ -92,12 +92,16 @@ class FovSensor:
             out[ok] = ~self._blocked(idx[ok], base[:, None, 0], base[:, None, 1])
         return out
 
-    def _blocked(self, idx: NDArray[np.int64], r0: object, c0: object) -> NDArray[np.bool_]:
+    def _blocked(self, idx: NDArray[np.int64], r0: int | NDArray[np.int64], c0: int | NDArray[np.int64]) -> NDArray[np.bool_]:
         """Whether the rays of offsets ``idx`` from padded cell(s) ``(r0, c0)`` hit an opaque cell."""
         def opaque(cells: NDArray[np.int16]) -> NDArray[np.bool_]:
-            return self._opaque[cells[..., 0] + r0, cells[..., 1] + c0]
+            hit: NDArray[np.bool_] = self._opaque[cells[..., 0] + r0, cells[..., 1] + c0]
+            return hit
 
-        return opaque(self._samples[idx]).any(axis=1) | (opaque(self._side_a[idx]) & opaque(self._side_b[idx])).any(axis=1)
+        through = opaque(self._samples[idx]).any(axis=1)
+        between = (opaque(self._side_a[idx]) & opaque(self._side_b[idx])).any(axis=1)
+        blocked: NDArray[np.bool_] = np.logical_or(through, between)
+        return blocked
 
     def visible_cells(self, cell: tuple[int, int], yaw_rad: float) -> NDArray[np.int64]:
         """``(n, 2)`` cells seen from the centre of ``cell`` facing ``yaw_rad`` (robot cell included)."""
@@ -114,9 +118,10 @@ class FovSensor:
     def _opaque_outside(self, padded_cells: NDArray[np.int64]) -> NDArray[np.bool_]:
         rows, cols = self._opaque.shape
         p = self._pad
-        return (
+        outside: NDArray[np.bool_] = (
             (padded_cells[:, 0] < p)
             | (padded_cells[:, 0] >= rows - p)
             | (padded_cells[:, 1] < p)
             | (padded_cells[:, 1] >= cols - p)
         )
+        return outside

@@ -2,7 +2,9 @@
 
 The robot follows its path cell by cell and observes every 0.25 m, heading along the direction
 of motion. It starts with a 360 degree scan. Success is recognising a target instance: one of its
-cells is visible, within 1.6 m of the robot. The episode then stops at once.
+cells is visible, within the recognition radius (1.6 m) of the robot. The episode then stops at
+once. The robot is the scene's :class:`~alcon.sim.robot.RobotModel`: one model for the sensor,
+the success regions, detection and recognition.
 """
 
 from __future__ import annotations
@@ -12,11 +14,11 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from alcon.sim.detection import DetectionConfig, Detector
+from alcon.sim.detection import Detector
 from alcon.sim.episodes import EpisodeConfig, EpisodeSpec
 from alcon.sim.mapping import InternalMap
 from alcon.sim.observation import Observation
-from alcon.sim.scene import SUCCESS_RADIUS_M, Scene
+from alcon.sim.scene import Scene
 
 _HEADING_CELLS = 3  # heading is the direction over the last few cells, not the last 45-degree step
 
@@ -30,11 +32,10 @@ class Simulation:
         spec: EpisodeSpec,
         config: EpisodeConfig,
         rng: np.random.Generator,
-        detection: DetectionConfig = DetectionConfig(),
     ):
         self.scene, self.spec, self.config, self.rng = scene, spec, config, rng
         self.internal = InternalMap(scene.grid)
-        self.detector = Detector(scene.workspace, detection)
+        self.detector = Detector(scene.workspace, scene.robot)
         self.prior = spec.prior(scene)
         self.cell: tuple[int, int] = spec.start_cell
         self.yaw_rad = spec.start_yaw
@@ -70,7 +71,7 @@ class Simulation:
         self.detector.update(visible, xy, self.decisions, self.rng)
         ids = self.scene.object_id[visible[:, 0], visible[:, 1]]
         for oid in np.intersect1d(ids, self._target_ids):
-            if self._targets[int(oid)].distance_m(xy) <= SUCCESS_RADIUS_M:
+            if self._targets[int(oid)].distance_m(xy) <= self.scene.robot.recognition_radius_m:
                 self.success = True
         return visible
 

@@ -24,19 +24,21 @@ def clearance_m(blocking: NDArray[np.bool_], resolution_m: float) -> NDArray[np.
     """Distance (m) from each cell centre to the nearest blocking cell centre."""
     if not blocking.any():
         return np.full(blocking.shape, np.inf)
-    return ndimage.distance_transform_edt(~blocking) * resolution_m
+    distance_cells: NDArray[np.float64] = ndimage.distance_transform_edt(~blocking)
+    return distance_cells * resolution_m
 
 
 def robot_footprint(radius_m: float, resolution_m: float) -> NDArray[np.bool_]:
     """Cell offsets closer than ``radius_m`` to the centre: a blocking cell there removes the centre."""
     reach = int(np.ceil(radius_m / resolution_m))
     dr, dc = np.mgrid[-reach : reach + 1, -reach : reach + 1]
-    return np.hypot(dr, dc) * resolution_m < radius_m - 1e-9
+    inside: NDArray[np.bool_] = np.hypot(dr, dc) * resolution_m < radius_m - 1e-9
+    return inside
 
 
 def _dilate_square(mask: NDArray[np.bool_], half: int) -> NDArray[np.bool_]:
     """Dilation by a (2·half + 1)² square, one cell shift at a time along each axis."""
-    out = mask.copy()
+    out: NDArray[np.bool_] = mask.copy()
     for axis in (0, 1):
         for _ in range(half):
             grown = out.copy()
@@ -59,15 +61,15 @@ def traversable_mask(
     A dilation by the robot footprint gives exactly the cells with clearance < radius, and is
     several times faster than a distance transform on the per-decision hot path.
     """
-    free = grid.cells == FREE
-    blocking = ~free if unknown_blocks else grid.cells == OCCUPIED
+    free: NDArray[np.bool_] = grid.cells == FREE
+    blocking: NDArray[np.bool_] = ~free if unknown_blocks else grid.cells == OCCUPIED
     footprint = robot_footprint(radius_m, grid.resolution_m)
     rows, cols = np.nonzero(footprint)
     footprint = footprint[rows.min() : rows.max() + 1, cols.min() : cols.max() + 1]
     if footprint.all():  # a square (0.18 m at 0.1 m cells: 3 x 3): shifted ORs, ten times faster
         near = _dilate_square(blocking, footprint.shape[0] // 2)
     else:
-        near = ndimage.binary_dilation(blocking, structure=footprint)
+        near = np.asarray(ndimage.binary_dilation(blocking, structure=footprint), dtype=bool)
     return free & ~near
 
 
@@ -78,4 +80,5 @@ def main_component(mask: NDArray[np.bool_]) -> NDArray[np.bool_]:
         return np.zeros_like(mask, dtype=bool)
     counts = np.bincount(labels.ravel())
     counts[0] = 0
-    return labels == int(np.argmax(counts))
+    largest: NDArray[np.bool_] = labels == int(np.argmax(counts))
+    return largest

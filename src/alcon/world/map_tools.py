@@ -1,4 +1,4 @@
-"""``alcon maps``: look at maps, convert them, and export an episode's drifted prior (SPEC §2, §13).
+"""``alcon maps show|convert``: look at maps and convert them, beside the map I/O (SPEC §2, §13).
 
 - :func:`map_info` / :func:`format_info` (``alcon maps show``): size in cells and metres, resolution,
   origin, free, occupied, unknown and traversable area (the robot-centre cells of the main
@@ -16,10 +16,9 @@
   a ``scale`` or ``raw`` image is the image map_saver writes in that mode (``scale``: RGBA, unknown
   transparent; ``raw``: the values 0..100 as grey, 255 unknown), saved as PNG. Every conversion
   reads back to the same occupancy values.
-- :func:`write_prior` (``alcon maps prior``): episode ``I`` of the benchmark drawn on one workspace
-  (the stream ``[seed, I]``, as :func:`alcon.eval.runner.episode_spec` draws it), its drifted
-  prior obstacle map in the true map's frame (:meth:`EpisodeSpec.prior`), written as ROS YAML + PGM
-  for RViz or Nav2 next to the true map.
+
+``alcon maps prior`` writes an episode's drifted prior with :func:`alcon.sim.prior.write_prior_map`:
+an episode is the simulator's, not the world's.
 
 Every refusal is an :class:`~alcon.errors.AlconError`.
 """
@@ -39,8 +38,11 @@ from PIL import Image
 
 from alcon._io import atomic_write_bytes
 from alcon.errors import AlconError
+from alcon.world.catalog import PROCEDURAL_PREFIX, open_workspace
 from alcon.world.grid import FREE, OCCUPIED, UNKNOWN
-from alcon.world.map_io import MODES, RosMap, grid_to_rosmap, read_ros_map, rosmap_to_grid, write_ros_map
+from alcon.world.map_io import MODES, RosMap, read_ros_map, rosmap_to_grid, write_ros_map
+from alcon.world.traversability import ROBOT_RADIUS_M, main_component, traversable_mask
+from alcon.world.workspace import Workspace
 
 MAP_SUFFIXES: tuple[str, ...] = (".yaml", ".yml")
 IMAGE_SUFFIXES: tuple[str, ...] = (".png", ".pgm", ".bmp")
@@ -173,10 +175,6 @@ def map_info(name: str, resolution: float | None = None, furnish_seed: int | Non
 
     ``furnish_seed`` adds the benchmark's furniture to a real map first (None: the map as stored).
     """
-    from alcon.world.catalog import PROCEDURAL_PREFIX, open_workspace
-    from alcon.world.traversability import main_component, traversable_mask
-    from alcon.world.workspace import Workspace
-
     furnished = False
     if name.startswith(PROCEDURAL_PREFIX):
         ws = open_workspace(name)
@@ -247,7 +245,7 @@ def format_info(info: dict[str, Any]) -> str:
         f"size         {w} x {h} cells, {wm:.1f} x {hm:.1f} m",
         f"resolution   {info['resolution_m']:g} m/cell, origin ({info['origin_xy'][0]:g}, {info['origin_xy'][1]:g})",
         f"free         {info['free_m2']:.1f} m2 (occupied {info['occupied_m2']:.1f} m2, unknown {info['unknown_m2']:.1f} m2)",
-        f"traversable  {info['traversable_m2']:.1f} m2 (robot centres, radius 0.18 m, main component)",
+        f"traversable  {info['traversable_m2']:.1f} m2 (robot centres, radius {ROBOT_RADIUS_M:g} m, main component)",
     ]
     rooms = info["rooms"]
     lines.append(f"rooms        {len(rooms)}")
@@ -265,63 +263,3 @@ def format_info(info: dict[str, Any]) -> str:
             f"{o['size_xy'][0]:.2f} x {o['size_xy'][1]:.2f} m, {room}{solid}"
         )
     return "\n".join(lines)
-
-
-# --------------------------------------------------------------------------------------------------
-# prior
-
-
-@dataclass(frozen=True)
-class PriorExport:
-    """What :func:`write_prior` wrote."""
-
-    yaml_path: Path
-    """The prior map's YAML (its PGM lies beside it)."""
-    spec: Any
-    """The episode's :class:`~alcon.sim.episodes.EpisodeSpec`."""
-
-    def describe(self) -> str:
-        lines = [f"prior map of {self.spec.workspace}, episode {self.spec.episode} (seed {self.spec.seed}): {self.yaml_path}"]
-        for i, t in enumerate(self.spec.targets):
-            failed = ", catastrophic prior failure" if t.prior_failed else ""
-            lines.append(
-                f"  candidate {i}: {t.label} (object {t.object_id}); true PVP ({t.pvp_xy[0]:.2f}, {t.pvp_xy[1]:.2f}) m, "
-                f"predicted ({t.pred_xy[0]:.2f}, {t.pred_xy[1]:.2f}) m, K {t.k_m:.2f} m, rotation {np.degrees(t.rotation_rad):.2f} deg{failed}"
-            )
-        return "\n".join(lines)
-
-
-def write_prior(
-    workspace: str,
-    seed: int,
-    out: str | Path,
-    k_m: float | None = None,
-    episode: int = 0,
-    furnish_seed: int | None = 0,
-    prior_failure_rate: float = 0.0,
-) -> PriorExport:
-    """Write episode ``episode``'s drifted prior obstacle map (ROS YAML + PGM, trinary) to ``out``.
-
-    The episode is drawn as the benchmark draws episode ``episode`` of a run on this one workspace
-    with ``seed``; ``k_m`` fixes K (K ~ U[k_m, k_m]), else K ~ U[0.5, 6] m.
-    """
-    from alcon.eval.runner import RunConfig, episode_spec, scene_for
-    from alcon.sim.episodes import EpisodeConfig
-
-    out = Path(out)
-    if out.suffix.lower() not in MAP_SUFFIXES:
-        raise AlconError("the prior map is written as ROS YAML + PGM: name the output .yaml", source=out)
-    if not out.parent.is_dir():
-        raise AlconError("folder does not exist", source=out.parent)
-    if episode < 0:
-        raise AlconError(f"--episode must be >= 0, got {episode}")
-    config = EpisodeConfig(prior_failure_rate=prior_failure_rate)
-    if k_m is not None:
-        config = EpisodeConfig(k_min_m=k_m, k_max_m=k_m, prior_failure_rate=prior_failure_rate)
-    run = RunConfig((workspace,), seed, config, furnish_seed)
-    spec = episode_spec(run, episode)
-    if spec is None:
-        raise AlconError("no solvable episode (start and target) on this workspace", source=workspace)
-    scene = scene_for(workspace, furnish_seed)
-    write_ros_map(grid_to_rosmap(spec.prior(scene).grid), out, mode="trinary")
-    return PriorExport(out, spec)
