@@ -111,9 +111,8 @@ def test_default_free_masks() -> None:
 def test_training_disks_are_drawn_as_inference_draws_them() -> None:
     # r = 0.3 m at 0.1 m cells is 0.3 / 0.1 = 2.9999999999999996 cells in floating point, so the
     # cells exactly 3 cells from the centre (5, 5) sit on the rim: r**2 = 8.999999999999998 < 9.
-    # score_map.draw_disk, the function the planners' score maps are drawn with, keeps (8, 5)
-    # and (5, 8) (its 1e-9 tolerance); a test against r**2 alone dropped them. (Its bounding box,
-    # ceil(5 - r) = 3, leaves out rows and columns 2, so (2, 5) and (5, 2) are not asserted here.)
+    # score_map.draw_disk, the function the planners' score maps are drawn with, keeps all four
+    # (its 1e-9 tolerance, in the test and the bounding box); a test against r**2 alone dropped them.
     free = np.zeros((11, 11), bool)
     free[5, 5] = True
     score, rpg = alc_score_map(free, np.random.default_rng(0), (0.0, 0.0), radius_m=0.3)
@@ -122,7 +121,7 @@ def test_training_disks_are_drawn_as_inference_draws_them() -> None:
     d2 = {(r, c): (r - 5) ** 2 + (c - 5) ** 2 for r in range(11) for c in range(11)}
     for drawn in (score == 255, on == 255):
         cells = {(int(r), int(c)) for r, c in np.argwhere(drawn)}
-        assert {(8, 5), (5, 8)} <= cells  # on the rim
+        assert {(2, 5), (8, 5), (5, 2), (5, 8)} <= cells  # on the rim
         assert {rc for rc, v in d2.items() if v < 9} <= cells  # the 25 cells inside
         assert all(d2[rc] <= 9 for rc in cells)  # nothing beyond
     assert (score[score != 255] == 0).all() and (on[on != 255] == 0).all()

@@ -11,6 +11,7 @@ from alcon.semantics.embeddings import Similarity, TableSimilarity
 from alcon.semantics.score_map import (
     ON_VALUES,
     ScoreNoise,
+    draw_disk,
     on_score_map,
     point_score_map,
     target_similarity,
@@ -98,3 +99,13 @@ def test_on_score_map_overlap_separation_and_few_cues() -> None:
     # Ties: lower flat index first; the separation can be switched off.
     flat = np.full((4, 4), 7, np.uint8)
     assert top_positions(flat, 3, 0.0, 0.1).tolist() == [[0, 0], [0, 1], [0, 2]]
+
+
+def test_draw_disk_is_symmetric_at_a_radius_that_is_not_a_whole_number_of_cells() -> None:
+    # 0.3 m / 0.1 m is 2.9999999999999996 cells: the four cells 3 cells from the centre lie on the
+    # rim, within the tolerance, on every side.
+    disk = np.zeros((11, 11), dtype=np.uint8)
+    draw_disk(disk, (5, 5), 0.3 / 0.1, 255)
+    assert [disk[2, 5], disk[8, 5], disk[5, 2], disk[5, 8]] == [255, 255, 255, 255]
+    assert np.array_equal(disk, disk[::-1]) and np.array_equal(disk, disk[:, ::-1])
+    assert np.count_nonzero(disk) == 7 + 2 * 5 + 2 * 5 + 2 * 1  # rows dr = 0, ±1, ±2, ±3 of dr² + dc² <= 9

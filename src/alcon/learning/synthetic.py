@@ -42,10 +42,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from alcon.learning.crop import CropTransform, input_crop
-from alcon.semantics.score_map import ON_VALUES, draw_disk
+from alcon.semantics.score_map import DISK_RADIUS_M, ON_VALUES, draw_disk
 
-DISK_RADIUS_M: float = 2.0
-"""r′ [paper]."""
 TRAIN_SEED_BASE: int = 1_000_000
 """Procedural training homes use seeds from here on, apart from the benchmark's small seeds."""
 

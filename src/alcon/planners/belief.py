@@ -146,7 +146,7 @@ class BeliefPlanner(Planner):
 
     def __init__(
         self, fallback: Planner, score_fn: ScoreFn | None = None, config: BeliefConfig = BeliefConfig(),
-        robot: RobotModel = RobotModel(),  # noqa: B008 -- a frozen dataclass, shared safely
+        robot: RobotModel = RobotModel(),
     ):
         self.fallback = fallback
         self.score_fn = score_fn

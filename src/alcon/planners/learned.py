@@ -26,12 +26,9 @@ from alcon.learning.weights import SubgoalRegressor
 from alcon.planners.base import NOTHING, Choice, Planner
 from alcon.planners.tfp import TrainingFreePlanner
 from alcon.planning.decision import Decision, Subgoal
-from alcon.semantics.score_map import draw_disk, on_score_map
+from alcon.semantics.score_map import DISK_RADIUS_M, draw_disk, on_score_map
 from alcon.sim.observation import Observation
 from alcon.world.grid import UNKNOWN
-
-ALC_DISK_RADIUS_M: float = 2.0
-"""Radius of the ALC score map's disk (paper)."""
 
 Points = dict[str, tuple[float, float]]
 """Named points of a choice, in metres (see :attr:`Choice.points_xy`)."""
@@ -65,7 +62,7 @@ def alc_disk_map(shape: tuple[int, int], offset: ArrayLike, centres_rc: ArrayLik
     2 m at each continuous full-grid cell of ``centres_rc``."""
     out = np.zeros(shape, dtype=np.uint8)
     for centre in np.asarray(centres_rc, dtype=np.float64).reshape(-1, 2):
-        draw_disk(out, centre - np.asarray(offset), ALC_DISK_RADIUS_M / resolution_m, 255)
+        draw_disk(out, centre - np.asarray(offset), DISK_RADIUS_M / resolution_m, 255)
     return out
 
 
@@ -82,7 +79,7 @@ class Canvas:
     @classmethod
     def for_decision(cls, decision: Decision) -> Canvas:
         obs = decision.obs
-        lo, hi = window_with_disks(decision, [ALC_DISK_RADIUS_M] * len(obs.prior.predictions_xy))
+        lo, hi = window_with_disks(decision, [DISK_RADIUS_M] * len(obs.prior.predictions_xy))
         mapped = obs.internal.cells[lo[0] : hi[0], lo[1] : hi[1]] != UNKNOWN
         return cls(lo, mapped, decision.resolution_m)
 

@@ -41,8 +41,8 @@ SCORE_MAX: int = 255
 """Score of a cue with similarity 1."""
 SIM_NOISE_SIGMA: float = 0.02
 """Default per-episode, per-detection Gaussian offset on the similarity (cosine units)."""
-ON_DISK_RADIUS_M: float = 2.0
-"""r′ [paper]."""
+DISK_RADIUS_M: float = 2.0
+"""r′: the radius of every score-map disk, the ON map's three and the ALC map's one [paper]."""
 ON_VALUES: tuple[int, ...] = (255, 150, 50)
 """Disk values of the ON score map, top first [paper]."""
 ON_MIN_SEPARATION_M: float = 1.0
@@ -167,8 +167,9 @@ def top_positions(
 def draw_disk(arr: NDArray[np.uint8], center_rc: ArrayLike, radius_cells: float, value: int) -> None:
     """Max-composite a disk: cells whose centre is within ``radius_cells`` of ``center_rc``."""
     r, c = (float(v) for v in np.asarray(center_rc, dtype=np.float64).reshape(2))
-    r0, r1 = max(int(np.ceil(r - radius_cells)), 0), min(int(np.floor(r + radius_cells)) + 1, arr.shape[0])
-    c0, c1 = max(int(np.ceil(c - radius_cells)), 0), min(int(np.floor(c + radius_cells)) + 1, arr.shape[1])
+    reach = radius_cells + 1e-9  # the box must hold every cell the tolerant test below admits
+    r0, r1 = max(int(np.ceil(r - reach)), 0), min(int(np.floor(r + reach)) + 1, arr.shape[0])
+    c0, c1 = max(int(np.ceil(c - reach)), 0), min(int(np.floor(c + reach)) + 1, arr.shape[1])
     if r1 <= r0 or c1 <= c0:
         return
     dr = (np.arange(r0, r1) - r)[:, None]
@@ -181,7 +182,7 @@ def draw_disk(arr: NDArray[np.uint8], center_rc: ArrayLike, radius_cells: float,
 def on_score_map(
     tfp_scores: ArrayLike,
     resolution_m: float,
-    radius_m: float = ON_DISK_RADIUS_M,
+    radius_m: float = DISK_RADIUS_M,
     values: Sequence[int] = ON_VALUES,
     min_separation_m: float = ON_MIN_SEPARATION_M,
 ) -> NDArray[np.uint8]:

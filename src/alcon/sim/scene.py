@@ -24,7 +24,7 @@ GOAL_FIELD_LIMIT_M: float = 250.0
 class Scene:
     """A workspace plus its true traversable area, graph, sensor and success regions, all for one robot."""
 
-    def __init__(self, workspace: Workspace, robot: RobotModel = RobotModel()):  # noqa: B008 -- a frozen dataclass
+    def __init__(self, workspace: Workspace, robot: RobotModel = RobotModel()):
         self.workspace = workspace
         self.grid = workspace.grid
         self.robot = robot
