@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import os
 import tempfile
+from collections.abc import Sequence
 from pathlib import Path
 
 from alcon.errors import AlconError
@@ -37,31 +38,44 @@ def _fsync_dir(path: Path) -> None:
         os.close(fd)
 
 
-def atomic_write_bytes(path: str | Path, data: bytes) -> None:
-    """Write ``data`` to a temporary file beside ``path``, then rename it over ``path``.
+def atomic_write_files(files: Sequence[tuple[str | Path, bytes]]) -> None:
+    """Write several files so that a reader sees all the old ones or all the new ones.
 
-    The file gets the permissions an ordinary ``open(path, "w")`` would give (``0o666`` less the
-    umask), not :func:`tempfile.mkstemp`'s private ``0o600``.
+    Every payload goes to a temporary file beside its target first; only when all are written are
+    they renamed into place, so a failure while writing (a full disk, a Ctrl-C) changes nothing.
+    Files get the permissions an ordinary ``open(path, "w")`` would give (``0o666`` less the
+    umask), not :func:`tempfile.mkstemp`'s private ``0o600``. A folder that cannot take the files
+    is an :class:`AlconError` naming it; any other ``OSError`` propagates.
     """
-    path = Path(path)
+    temps: list[tuple[Path, Path]] = []
     try:
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    except OSError as err:
-        raise AlconError(f"cannot write here ({err.strerror})", path.parent) from None
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-            f.flush()
-            os.fsync(f.fileno())
-        try:
-            os.chmod(tmp, 0o666 & ~_umask())
-        except OSError:
-            pass
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    _fsync_dir(path.parent)
+        for target, data in files:
+            path = Path(target)
+            try:
+                fd, name = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+            except OSError as err:
+                raise AlconError(f"cannot write here ({err.strerror})", path.parent) from None
+            temps.append((Path(name), path))
+            with os.fdopen(fd, "wb") as f:
+                f.write(data)
+                f.flush()
+                os.fsync(f.fileno())
+            try:
+                os.chmod(name, 0o666 & ~_umask())
+            except OSError:
+                pass
+        for tmp, path in temps:
+            os.replace(tmp, path)
+    finally:
+        for tmp, _ in temps:
+            tmp.unlink(missing_ok=True)
+    for folder in dict.fromkeys(path.parent for _, path in temps):
+        _fsync_dir(folder)
+
+
+def atomic_write_bytes(path: str | Path, data: bytes) -> None:
+    """Write ``data`` to a temporary file beside ``path``, then rename it over ``path``."""
+    atomic_write_files([(path, data)])
 
 
 def atomic_write_text(path: str | Path, text: str) -> None:

@@ -253,3 +253,28 @@ def test_atomic_write_refuses_a_missing_folder_with_one_line(tmp_path: Path) -> 
 def test_ensure_writable_dir_leaves_no_probe(tmp_path: Path) -> None:
     out = ensure_writable_dir(tmp_path / "a" / "b")
     assert out.is_dir() and list(out.iterdir()) == []
+
+
+def test_atomic_write_of_several_files_renames_none_when_one_fails(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """A map's image and YAML: a failure writing the second leaves the first file old too."""
+    from alcon._io import atomic_write_files
+
+    image, yaml = tmp_path / "m.pgm", tmp_path / "m.yaml"
+    image.write_bytes(b"old image")
+    yaml.write_text("old yaml")
+    real_fsync, calls = os.fsync, []
+
+    def fsync_failing_second(fd: int) -> None:
+        calls.append(fd)
+        if len(calls) == 2:
+            raise OSError(28, "No space left on device")
+        real_fsync(fd)
+
+    monkeypatch.setattr(os, "fsync", fsync_failing_second)
+    with pytest.raises(OSError):
+        atomic_write_files([(image, b"new image"), (yaml, b"new yaml")])
+    assert (image.read_bytes(), yaml.read_text()) == (b"old image", "old yaml")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["m.pgm", "m.yaml"]
+    monkeypatch.setattr(os, "fsync", real_fsync)
+    atomic_write_files([(image, b"new image"), (yaml, b"new yaml")])
+    assert (image.read_bytes(), yaml.read_text()) == (b"new image", "new yaml")

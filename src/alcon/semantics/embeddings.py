@@ -26,9 +26,9 @@
 
 from __future__ import annotations
 
+import io
 import logging
 import os
-import tempfile
 import threading
 import warnings
 from collections.abc import Iterable, Mapping, Sequence
@@ -41,6 +41,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from alcon._extras import require
+from alcon._io import atomic_write_bytes
 from alcon.errors import AlconError
 
 log = logging.getLogger(__name__)
@@ -198,22 +199,17 @@ class EmbeddingCache:
         merged = self._read()
         merged.update(self._vectors)
         labels = list(merged)
+        buf = io.BytesIO()
+        np.savez(
+            buf,
+            model_id=np.array(self.model_id),
+            labels=np.array(labels, dtype=str),
+            vectors=np.stack([merged[lab] for lab in labels]).astype(np.float32),
+        )
         try:
             self.path.parent.mkdir(parents=True, exist_ok=True)
-            fd, tmp = tempfile.mkstemp(prefix=self.path.stem + ".", suffix=".tmp", dir=self.path.parent)
-            try:
-                with os.fdopen(fd, "wb") as fh:
-                    np.savez(
-                        fh,
-                        model_id=np.array(self.model_id),
-                        labels=np.array(labels, dtype=str),
-                        vectors=np.stack([merged[lab] for lab in labels]).astype(np.float32),
-                    )
-                os.replace(tmp, self.path)
-            except BaseException:
-                Path(tmp).unlink(missing_ok=True)
-                raise
-        except OSError as err:
+            atomic_write_bytes(self.path, buf.getvalue())
+        except (OSError, AlconError) as err:
             self._writable = False
             warnings.warn(f"embedding cache {self.path} is not writable ({err}); keeping it in memory", stacklevel=3)
         else:

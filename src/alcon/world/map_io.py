@@ -11,8 +11,6 @@ from __future__ import annotations
 import io
 import json
 import math
-import os
-import secrets
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -22,6 +20,7 @@ import yaml
 from numpy.typing import NDArray
 from PIL import Image, UnidentifiedImageError
 
+from alcon._io import atomic_write_files
 from alcon.errors import AlconError
 from alcon.world.grid import FREE, OCCUPIED, UNKNOWN, Grid
 
@@ -444,25 +443,11 @@ def _png_bytes(pixels: NDArray[np.uint8]) -> bytes:
 
 
 def _write_atomic(files: list[tuple[Path, bytes]], source: Path) -> None:
-    """Write every file to a temporary name in its folder, then ``os.replace`` them into place."""
-    temps: list[tuple[Path, Path]] = []
+    """Both files or neither (:func:`alcon._io.atomic_write_files`); a failure names the map."""
     try:
-        for final, payload in files:
-            tmp = final.with_name(f".{final.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp")
-            temps.append((tmp, final))
-            fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
-            with os.fdopen(fd, "wb") as fh:
-                fh.write(payload)
-                fh.flush()
-                os.fsync(fh.fileno())
-        for tmp, final in temps:
-            os.replace(tmp, final)
+        atomic_write_files(files)
     except OSError as exc:
         raise AlconError(f"cannot write map ({exc.strerror or exc.__class__.__name__})", source=source) from None
-    finally:
-        for tmp, _ in temps:
-            if tmp.exists():
-                tmp.unlink()
 
 
 def write_ros_map(map: RosMap, path_to_yaml: str | Path, mode: str = "trinary") -> None:
