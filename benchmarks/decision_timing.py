@@ -88,7 +88,7 @@ def main() -> None:
     known = int((grid.cells != UNKNOWN).sum())
     print(f"{args.planner}: median {statistics.median(times):.2f} ms (of which the planner's own rule "
           f"{statistics.median(plan_times):.2f} ms), p90 {np.percentile(times, 90):.2f} ms over "
-          f"{args.repeat} decisions; map {rows}x{cols} cells, {known} known, {len(decision.frontiers)} frontiers; goal {goal}")
+          f"{args.repeat} decisions; map {rows}x{cols} cells, {known} known, {len(decision.frontiers)} frontiers; goal {goal.subgoal} ({goal.reason})")
 
 
 if __name__ == "__main__":
