@@ -15,7 +15,7 @@ from __future__ import annotations
 import abc
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import ClassVar, Literal
+from typing import TYPE_CHECKING, ClassVar, Literal
 
 import numpy as np
 from numpy.typing import NDArray
@@ -23,6 +23,9 @@ from numpy.typing import NDArray
 from alcon.planning.decision import Decision, Subgoal
 from alcon.sim.detection import Detection
 from alcon.sim.observation import Observation
+
+if TYPE_CHECKING:  # tfp builds on this module
+    from alcon.planners.tfp import TfpUtilities
 
 APPROACH_RADIUS_M: float = 1.2
 """Approach a detected target-label object to within this distance (inside the 1.6 m success radius)."""
@@ -54,8 +57,8 @@ class Choice:
     """Named points behind the choice (m, map frame): ``p_M`` (TFP's cluster centroid), ``p_I``
     (f_ON's output), ``p_ON`` (the monitored ON point), ``p_ALC`` (f_ALC's output) and ``p`` (the
     point that was snapped to a frontier), where the planner has them."""
-    utilities: object | None = None
-    """The frontier utilities behind the choice (:class:`~alcon.planners.tfp.TfpUtilities`), or None."""
+    utilities: TfpUtilities | None = None
+    """TFP's frontier utilities behind the choice, or None."""
     belief: BeliefView | None = None
     """The PVP belief (``alcon+``), or None."""
 
