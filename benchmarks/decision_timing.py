@@ -88,7 +88,8 @@ def main() -> None:
     known = int((grid.cells != UNKNOWN).sum())
     print(f"{args.planner}: median {statistics.median(times):.2f} ms (of which the planner's own rule "
           f"{statistics.median(plan_times):.2f} ms), p90 {np.percentile(times, 90):.2f} ms over "
-          f"{args.repeat} decisions; map {rows}x{cols} cells, {known} known, {len(decision.frontiers)} frontiers; goal {goal.subgoal} ({goal.reason})")
+          f"{args.repeat} decisions; map {rows}x{cols} cells, {known} known, {len(decision.frontiers)} frontiers; "
+          f"goal {goal.subgoal} ({goal.reason})")
 
 
 if __name__ == "__main__":

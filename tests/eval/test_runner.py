@@ -167,3 +167,41 @@ def test_a_failed_episode_reports_distance_to_goal_and_soft_spl(run_config: RunC
     assert row.dtg_m == pytest.approx((79 - end[1]) * 0.1)
     expected = max(0.0, 1 - row.dtg_m / row.shortest_m) * row.shortest_m / max(row.path_m, row.shortest_m)
     assert row.soft_spl == pytest.approx(expected)
+
+
+def write_fine_corridor(folder: Path, factor: int) -> Path:
+    """The corridor with each 0.1 m cell as ``factor`` x ``factor`` cells."""
+    coarse = write_corridor(folder)
+    ws = load_workspace(coarse)
+    cells = np.repeat(np.repeat(ws.grid.cells, factor, axis=0), factor, axis=1)
+    yaml = folder / f"corridor{factor}.yaml"
+    write_ros_map(grid_to_rosmap(Grid.from_cells(cells, 0.1 / factor)), yaml)
+    doc = json.loads((folder / "corridor.semantics.json").read_text())
+    (folder / f"corridor{factor}.semantics.json").write_text(json.dumps({**doc, "map": yaml.name}))
+    return yaml
+
+
+def test_a_fine_map_runs_on_the_planning_grid_and_is_judged_on_its_own_cells(tmp_path: Path, ell_from_map) -> None:
+    # At 0.05 m the success region starts at fine column 158 (x 7.925 m, 1.575 m from the box).
+    yaml = write_fine_corridor(tmp_path, 2)
+    config = RunConfig((str(yaml),), seed=5, episode=EpisodeConfig(min_start_distance_m=4.0, max_start_distance_m=6.0),
+                       furnish_seed=None)
+    spec = episode_spec(config, 0)
+    assert spec is not None
+    calls: list[Step] = []
+    row = run_episode(config, spec, "oracle", trace=calls.append)
+    sim = calls[-1].sim
+    assert sim.scene.grid.resolution_m == 0.1 and sim.scene.truth.grid.resolution_m == 0.05
+    start_col = int(np.floor(row.start_x / 0.05))
+    assert row.shortest_m == pytest.approx((158 - start_col) * 0.05)
+    assert ell_from_map(load_workspace(row.workspace), row) == pytest.approx(row.shortest_m, abs=1e-9)
+    assert row.success == 1 and row.dtg_m == 0.0
+    # One decision is not enough: the distance to goal is the fine one of where the robot stopped,
+    # the nearer of the two fine columns of its planning cell.
+    tight = RunConfig(config.workspaces, config.seed, EpisodeConfig(min_start_distance_m=4.0, max_start_distance_m=6.0,
+                                                                    max_decisions=1), furnish_seed=None)
+    spec = episode_spec(tight, 0)
+    assert spec is not None
+    ends: list[tuple[int, int]] = []
+    row = run_episode(tight, spec, "rf", trace=lambda step: ends.append(step.sim.cell))
+    assert row.success == 0 and row.dtg_m == pytest.approx((158 - (2 * ends[-1][1] + 1)) * 0.05)

@@ -153,3 +153,27 @@ def test_a_diagonal_wall_blocks_sight() -> None:
     seen = sensor.visible_cells((10, 10), math.pi / 4)
     beyond = seen[(seen[:, 0] + seen[:, 1]) > 41]
     assert len(beyond) == 0, f"{len(beyond)} cells seen through the wall, e.g. {beyond[:3].tolist()}"
+
+
+def test_sees_any_agrees_with_visible_cells() -> None:
+    rng = np.random.default_rng(11)
+    opaque = rng.random((61, 61)) < 0.08
+    opaque[30, 30] = False
+    sensor = FovSensor(opaque, RES)
+    for yaw in (0.0, 1.0, -2.5):
+        seen = as_set(sensor.visible_cells((30, 30), yaw))
+        for cell in [(30, 30), (30, 45), (44, 38), (30, 15), (5, 5), (30, 80)]:
+            assert sensor.sees_any((30, 30), yaw, np.array([cell])) is (cell in seen), (yaw, cell)
+    assert sensor.sees_any((30, 30), 0.0, np.zeros((0, 2), np.int64)) is False
+
+
+def test_rays_built_in_chunks_are_the_rays_built_at_once(monkeypatch: pytest.MonkeyPatch) -> None:
+    from alcon.sim import sensor as sensor_module
+
+    whole = sensor_module.FovRays(0.1)
+    monkeypatch.setattr(sensor_module, "RAY_CHUNK", 97)
+    chunked = sensor_module.FovRays(0.1)
+    assert whole.offsets.shape == (3208, 2)  # the 3209 lattice points within 32 cells, less the robot cell
+    for name in ("samples", "sides_a", "sides_b", "sample_counts", "slip_counts"):
+        assert np.array_equal(getattr(whole, name), getattr(chunked, name))
+    assert sensor_module.fov_rays(0.1) is sensor_module.fov_rays(0.1)  # built once per process

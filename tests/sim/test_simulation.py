@@ -86,20 +86,24 @@ def test_view_distances_record_how_close_each_cell_was_seen() -> None:
     scene = open_room(81)
     sim = sim_at(scene, (40, 40))
     sim.scan()
+    view_m = sim.observation().view_distance_m
     rr, cc = np.mgrid[0:81, 0:93]
     dist_m = np.hypot(rr - 40, cc - 40) * 0.1
     disk = dist_m <= 3.2 + 1e-9
-    assert np.allclose(sim.view_distance_m[disk], dist_m[disk]) and np.isinf(sim.view_distance_m[~disk]).all()
+    assert np.allclose(view_m[disk], dist_m[disk]) and np.isinf(view_m[~disk]).all()
     # One view facing east (+x, +col), then a step 1 m east: a cell 2 m ahead of the start was
     # seen from 2 m, then from 1 m; the cell 1 m behind the start was never seen.
     view = sim_at(scene, (40, 40), scan_views=1)
     view.observe()
-    assert view.view_distance_m[40, 60] == pytest.approx(2.0)
+    assert view.observation().view_distance_m[40, 60] == pytest.approx(2.0)
     view.cell = (40, 50)
     view.observe()
-    assert view.view_distance_m[40, 60] == pytest.approx(1.0)
-    assert np.isinf(view.view_distance_m[40, 30])
-    assert view.observation().view_distance_m is view.view_distance_m
+    obs = view.observation()
+    assert obs.view_distance_m[40, 60] == pytest.approx(1.0)
+    assert np.isinf(obs.view_distance_m[40, 30])
+    assert obs.view_distance_m is view.views.view_distance_m  # a live view, derived when asked
+    assert obs.visited_cells.tolist() == [[40, 40], [40, 50]]
+    assert view.view_poses == [pytest.approx((4.05, 4.05, 0.0)), pytest.approx((5.05, 4.05, 0.0))]
 
 
 def test_follow_accumulates_straight_and_diagonal_steps() -> None:
@@ -221,7 +225,8 @@ def test_observation_carries_the_robots_own_knowledge() -> None:
     assert obs.world_xy == pytest.approx((1.05, 4.05))
     assert obs.target_labels == ("armchair",)
     assert obs.internal is sim.internal.grid
-    assert obs.visited_cells.tolist() == [[40, 10]]
+    assert obs.visited_cells.tolist() == [[40, 10]]  # the scan's views, all from the start
+    assert len(sim.view_poses) == 9
     assert obs.decision == 0
 
 

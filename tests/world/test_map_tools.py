@@ -137,6 +137,29 @@ def test_map_info_of_a_plain_map(tmp_path):
     assert "20 x 10 cells, 2.0 x 1.0 m" in text and "0.1 m/cell" in text and "radius 0.18 m" in text
 
 
+def test_map_info_reports_the_planning_grid_too(tmp_path, capsys):
+    # 8 x 8 cells of 0.05 m, all free but cell (0, 0) (occupied) and the top row (unknown). On the
+    # 0.1 m planning grid: the corner cell is occupied (one occupied fine cell wins), the top row of
+    # 0.1 m cells free (free fine cells and no occupied one), so 15 of 16 cells are free.
+    cells = np.full((8, 8), FREE, np.uint8)
+    cells[0, 0] = OCCUPIED
+    cells[7, :] = UNKNOWN
+    write_ros_map(grid_to_rosmap(Grid.from_cells(cells, 0.05)), tmp_path / "fine.yaml")
+    info = map_tools.map_info(str(tmp_path / "fine.yaml"))
+    assert info["resolution_m"] == 0.05 and info["size_cells"] == [8, 8]
+    assert info["free_m2"] == pytest.approx(55 * 0.0025) and info["unknown_m2"] == pytest.approx(8 * 0.0025)
+    plan = info["planning"]
+    assert plan["resolution_m"] == 0.1 and plan["size_cells"] == [4, 4] and plan["size_m"] == pytest.approx([0.4, 0.4])
+    assert plan["free_m2"] == pytest.approx(0.15) and plan["occupied_m2"] == pytest.approx(0.01) and plan["unknown_m2"] == 0.0
+    coarse = map_tools.map_info(str(tmp_path / "fine.yaml"), planning_resolution_m=0.2)["planning"]
+    assert coarse["size_cells"] == [2, 2] and coarse["occupied_m2"] == pytest.approx(0.04)
+    assert "planning     0.1 m/cell: 4 x 4 cells; free " in map_tools.format_info(info)
+    assert main(["maps", "show", str(tmp_path / "fine.yaml"), "--planning-resolution", "0.2", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["planning"]["resolution_m"] == 0.2
+    assert main(["maps", "show", str(tmp_path / "fine.yaml"), "--planning-resolution", "0"]) == 2
+    assert "--planning-resolution" in capsys.readouterr().err
+
+
 def test_map_info_of_a_procedural_home_lists_rooms_and_objects():
     info = map_tools.map_info("procedural:4")
     scene = Scene(open_workspace("procedural:4"))  # the simulator's traversable area

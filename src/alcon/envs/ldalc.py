@@ -337,7 +337,6 @@ class LdAlcEnv(gym.Env[dict[str, Any], NDArray[np.float32]]):
         self._score_fn: Callable[[Observation], Any] | None = None
         self._canvas: Any = None
         self._last_subgoal: tuple[int, int] | None = None
-        self._field: NDArray[np.float64] | None = None
         self._d: float = 0.0
         """True geodesic distance to the success region after the last step (m)."""
 
@@ -375,7 +374,6 @@ class LdAlcEnv(gym.Env[dict[str, Any], NDArray[np.float32]]):
         self._spec = spec
         self.sim = Simulation(scene, spec, self.config, sim_rng)
         self.stepper = EpisodeStepper(self.sim, planner_rng)
-        self._field = scene.goal_field(spec.object_ids).distance_m
         self._d = float(spec.shortest_m)
         if self._score_mode == "tfp":
             if self._similarity is None:
@@ -453,10 +451,8 @@ class LdAlcEnv(gym.Env[dict[str, Any], NDArray[np.float32]]):
 
     def _distance(self) -> float:
         sim = self.sim
-        assert sim is not None and self._field is not None
-        if sim.success:
-            return 0.0
-        d = float(self._field[sim.cell])
+        assert sim is not None
+        d = sim.distance_to_goal_m()  # on the true map, at its own resolution; 0 after success
         return d if math.isfinite(d) else self._d  # off the goal field's reach: no progress signal
 
     # ------------------------------------------------------------------ observations

@@ -75,9 +75,9 @@ class TargetSpec:
     target_size_xy: tuple[float, float]
     """Size of the target object's box (m)."""
     pvp_cell: tuple[int, int]
-    """True previously visited viewpoint."""
+    """The planning cell holding the true previously visited viewpoint."""
     pvp_xy: tuple[float, float]
-    """Its world position (m)."""
+    """The true PVP (m): the centre of a success-region cell of the true map."""
     k_m: float
     """Prior uncertainty radius."""
     pred_xy: tuple[float, float]
@@ -99,15 +99,15 @@ class EpisodeSpec:
     workspace: str
     """Workspace name (map YAML path or ``procedural:<seed>``)."""
     start_cell: tuple[int, int]
-    """Start cell."""
+    """Start cell (planning grid)."""
     start_xy: tuple[float, float]
-    """Start position (m)."""
+    """Start position (m): the start cell's centre."""
     start_yaw: float
     """Start heading (rad)."""
     targets: tuple[TargetSpec, ...]
     """Candidate PVPs."""
     shortest_m: float
-    """l: geodesic distance from the start to the nearest success region."""
+    """l: geodesic distance on the true map from its cell holding ``start_xy`` to the nearest success region."""
 
     @property
     def object_ids(self) -> list[int]:
@@ -126,10 +126,15 @@ def _uniform_in_disk(rng: np.random.Generator, r_min: float, r_max: float) -> np
     return np.array([r * math.cos(a), r * math.sin(a)])
 
 
-def _predict(scene: Scene, pvp_cell: np.ndarray, k_m: float, failed: bool, rng: np.random.Generator) -> np.ndarray:
-    """Predicted PVP: within K normally; at 2-4 K or from another room on a failure (SPEC §4.7)."""
+def _predict(
+    scene: Scene, pvp_xy: np.ndarray, pvp_cell: np.ndarray, k_m: float, failed: bool, rng: np.random.Generator
+) -> np.ndarray:
+    """Predicted PVP: within K normally; at 2-4 K or from another room on a failure (SPEC §4.7).
+
+    ``pvp_cell`` is the planning cell holding the true PVP ``pvp_xy``; another room's prediction
+    is a traversable planning cell of that room.
+    """
     frame = scene.grid.frame
-    pvp_xy: np.ndarray = frame.cell_to_world(pvp_cell)
     pred_xy: np.ndarray
     if not failed:
         pred_xy = pvp_xy + _uniform_in_disk(rng, 0.0, k_m)
@@ -149,7 +154,12 @@ def _predict(scene: Scene, pvp_cell: np.ndarray, k_m: float, failed: bool, rng: 
 def sample_episode(
     scene: Scene, config: EpisodeConfig, rng: np.random.Generator, episode: int = 0, seed: int = 0
 ) -> EpisodeSpec | None:
-    """Sample a solvable episode on ``scene``, or None when the scene has none (SPEC §4)."""
+    """Sample a solvable episode on ``scene``, or None when the scene has none (SPEC §4).
+
+    Targets, their success regions, PVPs and l are ground truth, on the true map; the start is a
+    traversable planning cell (where the robot stands) whose centre lies on a true cell at the
+    allowed distance, and the spec's cells are planning cells (:class:`~alcon.sim.scene.Scene`).
+    """
     ws = scene.workspace
     # Objects in random order; success regions are computed only until enough targets are found
     # (a furnished office floor holds hundreds of objects).
@@ -162,30 +172,34 @@ def sample_episode(
     if len(object_ids) < config.n_targets:
         return None
     field = scene.goal_field(object_ids)
-    d = field.distance_m[scene.traversable]
-    starts = np.argwhere(scene.traversable)[(d >= config.min_start_distance_m) & (d <= config.max_start_distance_m)]
+    plan_cells = np.argwhere(scene.traversable)
+    truth_cells = scene.truth_cell(plan_cells)
+    d = field.at(truth_cells)
+    starts = plan_cells[(d >= config.min_start_distance_m) & (d <= config.max_start_distance_m)]
     if len(starts) == 0:
         return None
     start = starts[rng.integers(len(starts))]
     frame = scene.grid.frame
+    truth_frame = scene.truth.grid.frame
     targets = []
     for oid in object_ids:
         region = scene.success_region(oid)
         pvp = region[rng.integers(len(region))]
         k_m = float(rng.uniform(config.k_min_m, config.k_max_m))
         failed = bool(rng.random() < config.prior_failure_rate)
-        pred = _predict(scene, pvp, k_m, failed, rng)
+        pvp_xy = truth_frame.cell_to_world(pvp)
+        pvp_cell = frame.world_to_cell(pvp_xy)
+        pred = _predict(scene, pvp_xy, pvp_cell, k_m, failed, rng)
         rotation = math.radians(float(rng.uniform(-config.prior_rotation_deg, config.prior_rotation_deg)))
-        pvp_xy = frame.cell_to_world(pvp)
         obj = ws.objects[oid]
         targets.append(
             TargetSpec(
-                oid, obj.label, obj.center_xy, obj.size_xy, (int(pvp[0]), int(pvp[1])), (float(pvp_xy[0]), float(pvp_xy[1])),
+                oid, obj.label, obj.center_xy, obj.size_xy, (int(pvp_cell[0]), int(pvp_cell[1])), (float(pvp_xy[0]), float(pvp_xy[1])),
                 k_m, (float(pred[0]), float(pred[1])), rotation, failed,
             )
         )
     start_xy = frame.cell_to_world(start)
     return EpisodeSpec(
         episode, seed, ws.name, (int(start[0]), int(start[1])), (float(start_xy[0]), float(start_xy[1])),
-        float(rng.uniform(-math.pi, math.pi)), tuple(targets), float(field.distance_m[start[0], start[1]]),
+        float(rng.uniform(-math.pi, math.pi)), tuple(targets), float(field.at(scene.truth_cell(start))),
     )

@@ -4,13 +4,16 @@ The robot stands at a cell centre. Every cell whose centre lies inside the secto
 line of sight by sampling the segment from the robot to that centre every quarter cell: it is
 visible when no *earlier* sample falls in an opaque cell. Opaque cells themselves are visible,
 so walls and solid objects are seen but hide what lies behind them. The ray samples depend only
-on the cell offset, so they are computed once per sensor and reused for every pose.
+on the cell offset, so they are computed once per cell size (:func:`fov_rays`) and reused for
+every pose and every grid: the simulator's sensor on the ground truth, and the robot's own
+account of what it has seen on its internal map (:mod:`alcon.sim.views`).
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 from numpy.typing import NDArray
@@ -28,20 +31,128 @@ class FovConfig:
     """Line-of-sight samples per cell of ray length."""
 
 
-def _changes(cells: NDArray[np.int16]) -> NDArray[np.bool_]:
-    """Samples that differ from the previous one along each ray (repeats add nothing)."""
-    out = np.ones(cells.shape[:2], dtype=bool)
-    out[:, 1:] = (cells[:, 1:] != cells[:, :-1]).any(axis=-1)
+RAY_CHUNK: int = 2048
+"""Rays built at a time: bounds the memory of the ray tables' construction on fine grids."""
+
+
+def _compact(cells: NDArray[np.int16], keep: NDArray[np.bool_], width: int) -> NDArray[np.int16]:
+    """Per ray, the kept samples in order, padded with the robot's own cell (0, 0) to ``width``."""
+    out = np.zeros((cells.shape[0], width, 2), dtype=np.int16)
+    rows, cols = np.nonzero(keep)
+    pos = (np.cumsum(keep, axis=1) - 1)[rows, cols]
+    out[rows, pos] = cells[rows, cols]
     return out
 
 
-def _compact(cells: NDArray[np.int16], keep: NDArray[np.bool_]) -> NDArray[np.int16]:
-    """Per ray, the kept samples in order, padded with the robot's own cell (0, 0)."""
-    width = max(int(keep.sum(axis=1).max()), 1)
-    order = np.argsort(~keep, axis=1, kind="stable")[:, :width]
-    out = np.take_along_axis(cells, order[..., None], axis=1)
-    out[~np.take_along_axis(keep, order, axis=1)] = 0
-    return out
+def _ray_samples(offsets: NDArray[np.int64], n_samples: int) -> tuple[NDArray[np.int16], NDArray[np.bool_],
+                                                                      NDArray[np.int16], NDArray[np.int16], NDArray[np.bool_]]:
+    """Sample cells of the rays to ``offsets`` (the end cell replaced by the robot's own cell), which
+    of them differ from the one before, and the two side cells of each diagonal slip."""
+    t = (np.arange(1, n_samples + 1) / (n_samples + 1))[None, :, None]
+    points = offsets[:, None, :] * t
+    sample_cells = np.floor(points + 0.5).astype(np.int16)
+    # Where consecutive samples change row and column at once, the ray slips between two
+    # corner-touching cells: it is blocked if both are opaque (a one-cell diagonal wall).
+    prev = np.concatenate([np.zeros_like(sample_cells[:, :1]), sample_cells[:, :-1]], axis=1)
+    diagonal = (prev != sample_cells).all(axis=-1)
+    side_a = np.stack([prev[..., 0], sample_cells[..., 1]], axis=-1)
+    side_b = np.stack([sample_cells[..., 0], prev[..., 1]], axis=-1)
+    is_end = (sample_cells == offsets[:, None, :]).all(axis=-1)
+    sample_cells[is_end] = 0  # the end cell itself may be opaque: it is what is seen
+    changes = np.ones(sample_cells.shape[:2], dtype=bool)
+    changes[:, 1:] = (sample_cells[:, 1:] != sample_cells[:, :-1]).any(axis=-1)
+    return sample_cells, changes, side_a, side_b, diagonal
+
+
+class FovRays:
+    """The sector's rays on a grid of one cell size: offsets, bearings and the cells each ray crosses."""
+
+    def __init__(self, resolution_m: float, config: FovConfig = FovConfig()):
+        self.config = config
+        self.resolution_m = resolution_m
+        self.pad = int(math.ceil(config.range_m / resolution_m)) + 1
+        """Cells of opaque padding a grid needs so that no ray leaves it (:func:`pad_opacity`)."""
+        reach = int(math.floor(config.range_m / resolution_m + 1e-9))
+        dr, dc = np.mgrid[-reach : reach + 1, -reach : reach + 1]
+        dist_m = np.hypot(dr, dc) * resolution_m
+        keep = (dist_m <= config.range_m + 1e-9) & ((dr != 0) | (dc != 0))
+        self.offsets: NDArray[np.int64] = np.stack([dr[keep], dc[keep]], axis=-1)
+        """``(n, 2)`` cell offsets of the disk of the range (robot cell excluded)."""
+        self.angles: NDArray[np.float64] = np.arctan2(dr[keep], dc[keep])  # rows are +y, cols are +x
+        """Bearing of each offset (rad, 0 toward +col)."""
+        self.distance_m: NDArray[np.float64] = np.hypot(self.offsets[:, 0], self.offsets[:, 1]) * resolution_m
+        """Distance from the robot's cell centre to each offset's centre."""
+        # Samples strictly between the robot and the cell: t in (0, 1), excluding the end cell.
+        n_samples = config.samples_per_cell * (reach + 1)
+        chunks = [_ray_samples(self.offsets[i : i + RAY_CHUNK], n_samples) for i in range(0, max(len(self.offsets), 1), RAY_CHUNK)]
+        width = max([1, *(int(c[1].sum(axis=1).max(initial=0)) for c in chunks)])
+        side_width = max([1, *(int(c[4].sum(axis=1).max(initial=0)) for c in chunks)])
+        self.samples: NDArray[np.int16] = np.concatenate([_compact(c[0], c[1], width) for c in chunks])
+        """``(n, w, 2)`` per ray, the cells it crosses before its end, in order (the first is the
+        robot's own), padded with the robot's own cell."""
+        self.sample_counts: NDArray[np.int64] = np.concatenate([c[1].sum(axis=1) for c in chunks]).astype(np.int64)
+        """How many of each ray's row of ``samples`` are its own."""
+        self.sides_a: NDArray[np.int16] = np.concatenate([_compact(c[2], c[4], side_width) for c in chunks])
+        self.sides_b: NDArray[np.int16] = np.concatenate([_compact(c[3], c[4], side_width) for c in chunks])
+        """``(n, s, 2)`` each: per ray, the two cells beside each diagonal slip, padded with the robot's own cell."""
+        self.slip_counts: NDArray[np.int64] = np.concatenate([c[4].sum(axis=1) for c in chunks]).astype(np.int64)
+        """How many of each ray's rows of ``sides_a`` / ``sides_b`` are its own."""
+        self.reach = reach
+        self._offset_index = np.full((2 * reach + 1, 2 * reach + 1), -1, dtype=np.int64)
+        self._offset_index[self.offsets[:, 0] + reach, self.offsets[:, 1] + reach] = np.arange(len(self.offsets))
+
+    def index_of(self, offsets: NDArray[np.int64]) -> NDArray[np.int64]:
+        """Ray index of each ``(n, 2)`` offset; -1 where it lies beyond the range (or is the robot's cell)."""
+        d = np.asarray(offsets, dtype=np.int64).reshape(-1, 2)
+        inside = (np.abs(d) <= self.reach).all(axis=1)
+        idx = np.full(len(d), -1, dtype=np.int64)
+        idx[inside] = self._offset_index[d[inside, 0] + self.reach, d[inside, 1] + self.reach]
+        return idx
+
+    def in_sector(self, yaw_rad: float, idx: NDArray[np.int64] | None = None) -> NDArray[np.bool_]:
+        """Whether each ray (all, or those of ``idx``) lies within the sector facing ``yaw_rad``."""
+        half = math.radians(self.config.fov_deg) / 2
+        angles = self.angles if idx is None else self.angles[idx]
+        delta = np.abs((angles - yaw_rad + math.pi) % (2 * math.pi) - math.pi)
+        inside: NDArray[np.bool_] = delta <= half + 1e-9
+        return inside
+
+    def blocked(self, padded: NDArray[np.bool_], idx: NDArray[np.int64],
+                r0: int | NDArray[np.int64], c0: int | NDArray[np.int64]) -> NDArray[np.bool_]:
+        """Whether the rays ``idx`` from padded cell(s) ``(r0, c0)`` hit an opaque cell of ``padded``."""
+        def opaque(cells: NDArray[np.int16]) -> NDArray[np.bool_]:
+            hit: NDArray[np.bool_] = padded[cells[..., 0] + r0, cells[..., 1] + c0]
+            return hit
+
+        through = opaque(self.samples[idx]).any(axis=1)
+        between = (opaque(self.sides_a[idx]) & opaque(self.sides_b[idx])).any(axis=1)
+        blocked: NDArray[np.bool_] = np.logical_or(through, between)
+        return blocked
+
+    def visible(self, padded: NDArray[np.bool_], cell: tuple[int, int], yaw_rad: float) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+        """Rays seen from ``cell`` (unpadded) facing ``yaw_rad`` on the padded opacity, and their cells
+        (unpadded; the padding itself is never seen)."""
+        in_sector = np.flatnonzero(self.in_sector(yaw_rad))
+        r0, c0 = int(cell[0]) + self.pad, int(cell[1]) + self.pad
+        seen_idx = in_sector[~self.blocked(padded, in_sector, r0, c0)]
+        seen = self.offsets[seen_idx] + (r0, c0)
+        rows, cols = padded.shape
+        p = self.pad
+        inside = (seen[:, 0] >= p) & (seen[:, 0] < rows - p) & (seen[:, 1] >= p) & (seen[:, 1] < cols - p)
+        cells: NDArray[np.int64] = seen[inside] - p
+        return seen_idx[inside], cells
+
+
+@lru_cache(maxsize=8)
+def fov_rays(resolution_m: float, config: FovConfig = FovConfig()) -> FovRays:
+    """The rays of ``config`` at ``resolution_m``, built once per process."""
+    return FovRays(resolution_m, config)
+
+
+def pad_opacity(opaque: NDArray[np.bool_], pad: int) -> NDArray[np.bool_]:
+    """``opaque`` with ``pad`` cells of opaque border: outside the map is opaque."""
+    padded: NDArray[np.bool_] = np.pad(np.asarray(opaque, dtype=bool), pad, constant_values=True)
+    return padded
 
 
 class FovSensor:
@@ -50,78 +161,40 @@ class FovSensor:
     def __init__(self, opaque: NDArray[np.bool_], resolution_m: float, config: FovConfig = FovConfig()):
         self.config = config
         self.resolution_m = resolution_m
+        self.rays = fov_rays(float(resolution_m), config)
         # Pad by the range so ray lookups never leave the array; outside the map is opaque.
-        self._pad = int(math.ceil(config.range_m / resolution_m)) + 1
-        self._opaque = np.pad(np.asarray(opaque, dtype=bool), self._pad, constant_values=True)
-        reach = int(math.floor(config.range_m / resolution_m + 1e-9))
-        dr, dc = np.mgrid[-reach : reach + 1, -reach : reach + 1]
-        dist_m = np.hypot(dr, dc) * resolution_m
-        keep = (dist_m <= config.range_m + 1e-9) & ((dr != 0) | (dc != 0))
-        self._offsets: NDArray[np.int64] = np.stack([dr[keep], dc[keep]], axis=-1)
-        self._angles = np.arctan2(dr[keep], dc[keep])  # rows are +y, cols are +x
-        # Samples strictly between the robot and the cell: t in (0, 1), excluding the end cell.
-        n_samples = config.samples_per_cell * (reach + 1)
-        t = (np.arange(1, n_samples + 1) / (n_samples + 1))[None, :, None]
-        points = self._offsets[:, None, :] * t
-        sample_cells = np.floor(points + 0.5).astype(np.int16)
-        # Where consecutive samples change row and column at once, the ray slips between two
-        # corner-touching cells: it is blocked if both are opaque (a one-cell diagonal wall).
-        prev = np.concatenate([np.zeros_like(sample_cells[:, :1]), sample_cells[:, :-1]], axis=1)
-        diagonal = (prev != sample_cells).all(axis=-1)
-        side_a = np.stack([prev[..., 0], sample_cells[..., 1]], axis=-1)
-        side_b = np.stack([sample_cells[..., 0], prev[..., 1]], axis=-1)
-        is_end = (sample_cells == self._offsets[:, None, :]).all(axis=-1)
-        sample_cells[is_end] = 0  # the end cell itself may be opaque: it is what is seen
-        self._samples = _compact(sample_cells, _changes(sample_cells))
-        self._side_a = _compact(side_a, diagonal)
-        self._side_b = _compact(side_b, diagonal)
-        self._reach = reach
-        self._offset_index = np.full((2 * reach + 1, 2 * reach + 1), -1, dtype=np.int64)
-        self._offset_index[self._offsets[:, 0] + reach, self._offsets[:, 1] + reach] = np.arange(len(self._offsets))
+        self._opaque = pad_opacity(opaque, self.rays.pad)
 
     def line_of_sight(self, from_cells: NDArray[np.int64], to_cells: NDArray[np.int64]) -> NDArray[np.bool_]:
         """Whether each ``to`` cell is seen from its ``from`` cell, ignoring heading (same rays as the FOV)."""
         d = np.asarray(to_cells, dtype=np.int64) - np.asarray(from_cells, dtype=np.int64)
-        inside = (np.abs(d) <= self._reach).all(axis=1)
-        idx = np.full(len(d), -1, dtype=np.int64)
-        idx[inside] = self._offset_index[d[inside, 0] + self._reach, d[inside, 1] + self._reach]
+        idx = self.rays.index_of(d)
         ok = idx >= 0
         out = np.zeros(len(d), dtype=bool)
         if ok.any():
-            base = np.asarray(from_cells, dtype=np.int64)[ok] + self._pad
-            out[ok] = ~self._blocked(idx[ok], base[:, None, 0], base[:, None, 1])
+            base = np.asarray(from_cells, dtype=np.int64)[ok] + self.rays.pad
+            out[ok] = ~self.rays.blocked(self._opaque, idx[ok], base[:, None, 0], base[:, None, 1])
         return out
-
-    def _blocked(self, idx: NDArray[np.int64], r0: int | NDArray[np.int64], c0: int | NDArray[np.int64]) -> NDArray[np.bool_]:
-        """Whether the rays of offsets ``idx`` from padded cell(s) ``(r0, c0)`` hit an opaque cell."""
-        def opaque(cells: NDArray[np.int16]) -> NDArray[np.bool_]:
-            hit: NDArray[np.bool_] = self._opaque[cells[..., 0] + r0, cells[..., 1] + c0]
-            return hit
-
-        through = opaque(self._samples[idx]).any(axis=1)
-        between = (opaque(self._side_a[idx]) & opaque(self._side_b[idx])).any(axis=1)
-        blocked: NDArray[np.bool_] = np.logical_or(through, between)
-        return blocked
 
     def visible_cells(self, cell: tuple[int, int], yaw_rad: float) -> NDArray[np.int64]:
         """``(n, 2)`` cells seen from the centre of ``cell`` facing ``yaw_rad`` (robot cell included)."""
-        half = math.radians(self.config.fov_deg) / 2
-        delta = np.abs((self._angles - yaw_rad + math.pi) % (2 * math.pi) - math.pi)
-        in_sector = np.flatnonzero(delta <= half + 1e-9)
-        r0, c0 = int(cell[0]) + self._pad, int(cell[1]) + self._pad
-        blocked = self._blocked(in_sector, r0, c0)
-        seen = self._offsets[in_sector[~blocked]] + (r0, c0)
-        inside = ~self._opaque_outside(seen)
-        seen = seen[inside] - self._pad
+        _, seen = self.rays.visible(self._opaque, cell, yaw_rad)
         return np.concatenate([np.array([[int(cell[0]), int(cell[1])]]), seen]).astype(np.int64)
 
-    def _opaque_outside(self, padded_cells: NDArray[np.int64]) -> NDArray[np.bool_]:
+    def sees_any(self, cell: tuple[int, int], yaw_rad: float, cells: NDArray[np.int64]) -> bool:
+        """Whether any of ``cells`` is among :meth:`visible_cells` of ``(cell, yaw_rad)``, tested on
+        those cells' rays alone."""
+        cells = np.asarray(cells, dtype=np.int64).reshape(-1, 2)
         rows, cols = self._opaque.shape
-        p = self._pad
-        outside: NDArray[np.bool_] = (
-            (padded_cells[:, 0] < p)
-            | (padded_cells[:, 0] >= rows - p)
-            | (padded_cells[:, 1] < p)
-            | (padded_cells[:, 1] >= cols - p)
-        )
-        return outside
+        p = self.rays.pad
+        inside = (cells[:, 0] >= 0) & (cells[:, 0] < rows - 2 * p) & (cells[:, 1] >= 0) & (cells[:, 1] < cols - 2 * p)
+        cells = cells[inside]
+        if ((cells[:, 0] == cell[0]) & (cells[:, 1] == cell[1])).any():
+            return True  # the robot's own cell is always seen
+        idx = self.rays.index_of(cells - np.asarray(cell, dtype=np.int64))
+        idx = idx[idx >= 0]
+        idx = idx[self.rays.in_sector(yaw_rad, idx)]
+        if not len(idx):
+            return False
+        r0, c0 = int(cell[0]) + p, int(cell[1]) + p
+        return bool((~self.rays.blocked(self._opaque, idx, r0, c0)).any())

@@ -5,6 +5,11 @@ of motion. It starts with a 360 degree scan. Success is recognising a target ins
 cells is visible, within the recognition radius (1.6 m) of the robot. The episode then stops at
 once. The robot is the scene's :class:`~alcon.sim.robot.RobotModel`: one model for the sensor,
 the success regions, detection and recognition.
+
+The robot senses, maps and drives on the scene's planning grid; recognition is judged on the true
+map (:class:`~alcon.sim.scene.GroundTruth`), from the robot's position and heading. What a planner
+is told of the robot's own views (visited cells, view distances) is derived from the view poses
+and the internal map alone (:mod:`alcon.sim.views`), as a robot stack derives it.
 """
 
 from __future__ import annotations
@@ -19,6 +24,7 @@ from alcon.sim.episodes import EpisodeConfig, EpisodeSpec
 from alcon.sim.mapping import InternalMap
 from alcon.sim.observation import Observation
 from alcon.sim.scene import Scene
+from alcon.sim.views import PendingViews, ViewRecord
 
 _HEADING_CELLS = 3  # heading is the direction over the last few cells, not the last 45-degree step
 
@@ -43,7 +49,11 @@ class Simulation:
         self.decisions = 0
         self.success = False
         self.trajectory: list[tuple[int, int]] = [spec.start_cell]
-        self.view_distance_m = np.full(scene.grid.shape, np.inf)
+        """Every cell the robot has stood on, in order."""
+        self.views = ViewRecord(scene.grid.shape, scene.grid.resolution_m, scene.robot)
+        """The robot's record of its view poses, derived when a planner reads it (:mod:`alcon.sim.views`)."""
+        self.view_poses: list[tuple[float, float, float]] = []
+        """The pose (x m, y m, yaw rad) of every view taken: the pose stream a robot stack has."""
         self._targets = {t.object_id: scene.workspace.objects[t.object_id] for t in spec.targets}
         self._target_ids = np.array(sorted(self._targets), dtype=np.int64)
 
@@ -64,16 +74,24 @@ class Simulation:
         """Take one view; map it, detect, and check recognition. Returns the visible cells."""
         visible = self.scene.sensor.visible_cells(self.cell, self.yaw_rad)
         self.internal.integrate(visible)
-        rows, cols = visible[:, 0], visible[:, 1]
-        range_m = np.hypot(rows - self.cell[0], cols - self.cell[1]) * self.scene.grid.resolution_m
-        self.view_distance_m[rows, cols] = np.minimum(self.view_distance_m[rows, cols], range_m)
+        self.views.add(self.cell, self.yaw_rad)
         xy = self.world_xy
+        self.view_poses.append((float(xy[0]), float(xy[1]), float(self.yaw_rad)))
         self.detector.update(visible, xy, self.decisions, self.rng)
-        ids = self.scene.object_id[visible[:, 0], visible[:, 1]]
-        for oid in np.intersect1d(ids, self._target_ids):
-            if self._targets[int(oid)].distance_m(xy) <= self.scene.robot.recognition_radius_m:
-                self.success = True
+        if self.scene.same_grid:
+            ids = self.scene.object_id[visible[:, 0], visible[:, 1]]
+            for oid in np.intersect1d(ids, self._target_ids):
+                if self._targets[int(oid)].distance_m(xy) <= self.scene.robot.recognition_radius_m:
+                    self.success = True
+        elif self.scene.truth.recognises(xy, self.yaw_rad, self._target_ids):
+            self.success = True
         return visible
+
+    def distance_to_goal_m(self) -> float:
+        """Ground-truth geodesic distance to the nearest success region (0 after success)."""
+        if self.success:
+            return 0.0
+        return float(self.scene.goal_distance_m(self.spec.object_ids)[self.cell])
 
     def scan(self) -> None:
         """The 360 degree scan: ``scan_views`` evenly spaced views from the current heading."""
@@ -127,6 +145,7 @@ class Simulation:
         return moved
 
     def observation(self) -> Observation:
+        """What the planner is told now; the views since the last one are derived if it reads them."""
         return Observation(
             internal=self.internal.grid,
             window=self.internal.known_window(),
@@ -137,6 +156,6 @@ class Simulation:
             target_labels=tuple(t.label for t in self.spec.targets),
             prior=self.prior,
             decision=self.decisions,
-            visited_cells=np.asarray(self.trajectory, dtype=np.int64),
-            view_distance_m=self.view_distance_m,
+            visited_cells=self.views.visited_cells,
+            view_distance_m=PendingViews(self.views, self.internal.grid.cells),
         )

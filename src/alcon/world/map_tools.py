@@ -2,7 +2,8 @@
 
 - :func:`map_info` / :func:`format_info` (``alcon maps show``): size in cells and metres, resolution,
   origin, free, occupied, unknown and traversable area (the robot-centre cells of the main
-  component, SPEC §2), rooms with their types and areas, objects with their labels.
+  component, SPEC §2), rooms with their types and areas, objects with their labels; and the same
+  areas on the planning grid the map is resampled to (SPEC §14, :mod:`alcon.world.resample`).
 - :func:`convert` (``alcon maps convert``): between a ROS map (YAML + PGM/PNG, via
   :func:`alcon.read_ros_map` / :func:`alcon.write_ros_map`) and a plain occupancy image.
 
@@ -39,8 +40,9 @@ from PIL import Image
 from alcon._io import atomic_write_bytes
 from alcon.errors import AlconError
 from alcon.world.catalog import PROCEDURAL_PREFIX, open_workspace
-from alcon.world.grid import FREE, OCCUPIED, UNKNOWN
+from alcon.world.grid import FREE, OCCUPIED, UNKNOWN, Grid
 from alcon.world.map_io import MODES, RosMap, read_ros_map, rosmap_to_grid, write_ros_map
+from alcon.world.resample import PLANNING_RESOLUTION_M, resample_grid
 from alcon.world.traversability import ROBOT_RADIUS_M, main_component, traversable_mask
 from alcon.world.workspace import Workspace
 
@@ -170,11 +172,36 @@ def convert(src: str | Path, dst: str | Path, resolution: float | None = None, m
 # show
 
 
-def map_info(name: str, resolution: float | None = None, furnish_seed: int | None = None) -> dict[str, Any]:
+def _areas(grid: Grid) -> dict[str, Any]:
+    """Size, placement and free, occupied, unknown and traversable area of a grid."""
+    cell_m2 = grid.resolution_m**2
+    h, w = grid.shape
+    width_m, height_m = grid.frame.size_m
+    trav = main_component(traversable_mask(grid))
+    return {
+        "size_cells": [w, h],
+        "size_m": [float(width_m), float(height_m)],
+        "resolution_m": float(grid.resolution_m),
+        "origin_xy": [float(grid.frame.origin_xy[0]), float(grid.frame.origin_xy[1])],
+        "free_m2": float(grid.free.sum() * cell_m2),
+        "occupied_m2": float(grid.occupied.sum() * cell_m2),
+        "unknown_m2": float(grid.unknown.sum() * cell_m2),
+        "traversable_m2": float(trav.sum() * cell_m2),
+    }
+
+
+def map_info(
+    name: str, resolution: float | None = None, furnish_seed: int | None = None,
+    planning_resolution_m: float = PLANNING_RESOLUTION_M,
+) -> dict[str, Any]:
     """Facts about a workspace (map YAML with its semantics, ``procedural:<seed>``) or a plain image.
 
     ``furnish_seed`` adds the benchmark's furniture to a real map first (None: the map as stored).
+    ``planning`` holds the areas on the planning grid of ``planning_resolution_m`` cells, the grid
+    the simulator and :class:`alcon.WaypointPlanner` plan on.
     """
+    if not np.isfinite(planning_resolution_m) or planning_resolution_m <= 0:
+        raise AlconError(f"--planning-resolution must be > 0, got {planning_resolution_m}")
     furnished = False
     if name.startswith(PROCEDURAL_PREFIX):
         ws = open_workspace(name)
@@ -193,9 +220,8 @@ def map_info(name: str, resolution: float | None = None, furnish_seed: int | Non
             furnished = furnish_seed is not None
     grid = ws.grid
     cell_m2 = grid.resolution_m**2
-    h, w = grid.shape
-    width_m, height_m = grid.frame.size_m
-    trav = main_component(traversable_mask(grid))
+    areas = _areas(grid)
+    plan = resample_grid(grid, planning_resolution_m)
     rooms = []
     for room in ws.rooms:
         cells = ws.room_ids == room.id if ws.room_ids is not None else np.zeros(grid.shape, bool)
@@ -222,14 +248,8 @@ def map_info(name: str, resolution: float | None = None, furnish_seed: int | Non
     return {
         "name": ws.name,
         "source": source,
-        "size_cells": [w, h],
-        "size_m": [float(width_m), float(height_m)],
-        "resolution_m": float(grid.resolution_m),
-        "origin_xy": [float(grid.frame.origin_xy[0]), float(grid.frame.origin_xy[1])],
-        "free_m2": float(grid.free.sum() * cell_m2),
-        "occupied_m2": float(grid.occupied.sum() * cell_m2),
-        "unknown_m2": float(grid.unknown.sum() * cell_m2),
-        "traversable_m2": float(trav.sum() * cell_m2),
+        **areas,
+        "planning": dict(areas) if plan is grid else _areas(plan),
         "rooms": rooms,
         "objects": objects,
         "furnished": furnished,
@@ -246,6 +266,12 @@ def format_info(info: dict[str, Any]) -> str:
         f"resolution   {info['resolution_m']:g} m/cell, origin ({info['origin_xy'][0]:g}, {info['origin_xy'][1]:g})",
         f"free         {info['free_m2']:.1f} m2 (occupied {info['occupied_m2']:.1f} m2, unknown {info['unknown_m2']:.1f} m2)",
         f"traversable  {info['traversable_m2']:.1f} m2 (robot centres, radius {ROBOT_RADIUS_M:g} m, main component)",
+    ]
+    plan = info["planning"]
+    pw, ph = plan["size_cells"]
+    lines += [
+        f"planning     {plan['resolution_m']:g} m/cell: {pw} x {ph} cells; free {plan['free_m2']:.1f} m2 "
+        f"(occupied {plan['occupied_m2']:.1f} m2, unknown {plan['unknown_m2']:.1f} m2), traversable {plan['traversable_m2']:.1f} m2",
     ]
     rooms = info["rooms"]
     lines.append(f"rooms        {len(rooms)}")

@@ -1,0 +1,124 @@
+"""A scene on the planning grid with its ground truth on the true map (SPEC §2, §5, §14).
+
+The corridor of ``test_episodes`` (1.2 m x 10 m, a refrigerator with box x 9.5..9.9 m) made at
+0.05 m and 0.025 m by repeating each 0.1 m cell: on the planning grid it is the 0.1 m corridor
+again; ground truth is judged on the fine map.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from alcon.sim.episodes import EpisodeConfig, EpisodeSpec, TargetSpec, sample_episode
+from alcon.sim.scene import Scene
+from alcon.sim.simulation import Simulation
+from alcon.world.grid import FREE, OCCUPIED, Grid
+from alcon.world.workspace import Room, Workspace, WorldObject
+
+FRIDGE = WorldObject(0, "refrigerator", (9.7, 0.6), (0.4, 0.4), room=2)
+
+
+def corridor(with_rooms: bool = False) -> Workspace:
+    """12 x 100 cells of 0.1 m, one-cell walls, the fridge in cells rows 4..7, cols 95..98."""
+    cells = np.full((12, 100), FREE, dtype=np.uint8)
+    cells[0, :] = cells[-1, :] = OCCUPIED
+    cells[:, 0] = cells[:, -1] = OCCUPIED
+    cells[4:8, 95:99] = OCCUPIED
+    if not with_rooms:
+        return Workspace("corridor", Grid.from_cells(cells), objects=(FRIDGE,))
+    room_ids = np.zeros(cells.shape, dtype=np.int32)
+    room_ids[1:11, 1:50] = 1
+    room_ids[1:11, 50:99] = 2
+    return Workspace("corridor", Grid.from_cells(cells), (Room(1, "living room"), Room(2, "kitchen")), room_ids, (FRIDGE,))
+
+
+def upsample(ws: Workspace, factor: int) -> Workspace:
+    """``ws`` with each cell as ``factor`` x ``factor`` cells (the fine test maps)."""
+    g = ws.grid
+    cells = np.repeat(np.repeat(g.cells, factor, axis=0), factor, axis=1)
+    rooms = None if ws.room_ids is None else np.repeat(np.repeat(ws.room_ids, factor, axis=0), factor, axis=1)
+    return replace(ws, grid=Grid.from_cells(cells, g.resolution_m / factor, g.frame.origin_xy), room_ids=rooms)
+
+
+@pytest.fixture(scope="module")
+def fine() -> Scene:
+    return Scene(upsample(corridor(with_rooms=True), 2))
+
+
+def test_a_map_at_the_planning_resolution_is_its_own_truth() -> None:
+    scene = Scene(corridor())
+    assert scene.same_grid and scene.workspace.grid is scene.truth.grid
+    assert scene.traversable is scene.truth.traversable and scene.sensor is scene.truth.sensor
+    assert scene.truth_cell((5, 30)).tolist() == [5, 30]
+
+
+def test_the_robot_lives_on_the_planning_grid(fine: Scene) -> None:
+    coarse = Scene(corridor(with_rooms=True))
+    assert not fine.same_grid
+    assert fine.grid.resolution_m == 0.1 and fine.truth.grid.resolution_m == 0.05
+    assert (fine.grid.cells == coarse.grid.cells).all()
+    assert (fine.traversable == coarse.traversable).all()
+    assert fine.workspace.room_ids is not None and coarse.workspace.room_ids is not None
+    assert (fine.workspace.room_ids == coarse.workspace.room_ids).all()
+    assert (fine.object_id == coarse.object_id).all()
+
+
+def test_success_regions_and_distances_are_judged_on_the_true_map(fine: Scene) -> None:
+    # Fine cell k's centre is at x = (k + 0.5) * 0.05; within 1.6 m of the box (x >= 7.9 m) from k = 158.
+    region = fine.success_region(0)
+    assert region[:, 1].min() == 158
+    # Robot centres keep 0.18 m from the walls' fine cell centres (y 0.075 and 1.125): rows 5..18.
+    assert region[:, 0].min() == 5 and region[:, 0].max() == 18
+    # Planning cell (5, 30) has its centre (3.05, 0.55) in fine cell (11, 61): 97 cells from column 158.
+    assert fine.truth_cell((5, 30)).tolist() == [11, 61]
+    assert fine.goal_field([0]).distance_m[11, 61] == pytest.approx(97 * 0.05)
+    # The distance to goal of a planning cell is that of the nearest of its fine cells: at 0.05 m
+    # columns 60 and 61; at 1/30 m (region from column 237) columns 90..92, whose centre is in 91.
+    assert fine.goal_distance_m([0])[5, 30] == pytest.approx(97 * 0.05)
+    third = Scene(upsample(corridor(), 3))
+    assert third.truth_cell((5, 30)).tolist() == [16, 91]
+    assert third.goal_field([0]).distance_m[16, 91] == pytest.approx((237 - 91) / 30)
+    assert third.goal_distance_m([0])[5, 30] == pytest.approx((237 - 92) / 30)
+
+
+def test_episodes_start_on_the_planning_grid_and_measure_l_on_the_truth(fine: Scene) -> None:
+    config = EpisodeConfig(min_start_distance_m=4.0, max_start_distance_m=6.0)
+    for k in range(6):
+        spec = sample_episode(fine, config, np.random.default_rng(k))
+        assert spec is not None
+        r, c = spec.start_cell
+        assert fine.traversable[r, c]
+        assert spec.start_xy == pytest.approx(tuple(fine.grid.cell_to_world((r, c))))
+        truth = fine.truth.grid.world_to_cell(np.array(spec.start_xy))
+        assert truth[1] in (2 * c, 2 * c + 1) and truth[0] in (2 * r, 2 * r + 1)
+        assert spec.shortest_m == pytest.approx((158 - truth[1]) * 0.05)
+        t = spec.targets[0]
+        assert fine.truth.grid.world_to_cell(np.array(t.pvp_xy))[1] >= 158  # a fine success-region cell
+        assert t.pvp_cell == tuple(fine.grid.world_to_cell(np.array(t.pvp_xy)).tolist())
+
+
+def box_room(factor: int) -> Scene:
+    """81 x 81 cells of 0.1 m with a solid 0.4 m box at x 5.0..5.4 m (test_simulation's), made finer."""
+    box = WorldObject(0, "armchair", (5.2, 4.0), (0.4, 0.4))
+    cells = np.full((81, 81), FREE, dtype=np.uint8)
+    cells[0, :] = cells[-1, :] = cells[:, 0] = cells[:, -1] = OCCUPIED
+    cells[38:42, 50:54] = OCCUPIED
+    return Scene(upsample(Workspace("box", Grid.from_cells(cells), objects=(box,)), factor))
+
+
+@pytest.mark.parametrize(("col", "yaw", "success"), [(34, 0.0, True), (33, 0.0, False), (34, math.pi, False)])
+def test_recognition_is_judged_on_the_true_map(col: int, yaw: float, success: bool) -> None:
+    scene = box_room(2)
+    xy = scene.grid.cell_to_world((40, col))
+    t = TargetSpec(0, "armchair", (5.2, 4.0), (0.4, 0.4), (40, col), (float(xy[0]), float(xy[1])), 1.0,
+                   (float(xy[0]), float(xy[1])), 0.0, False)
+    spec = EpisodeSpec(0, 0, "box", (40, col), (float(xy[0]), float(xy[1])), yaw, (t,), 0.0)
+    sim = Simulation(scene, spec, EpisodeConfig(), np.random.default_rng(0))
+    sim.observe()
+    # 1.55 m and 1.65 m from the box's west face (x 5.0 m); facing away sees nothing of it.
+    assert sim.success is success
+    assert scene.truth.recognises(xy, yaw, np.array([0])) is success

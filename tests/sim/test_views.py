@@ -1,0 +1,115 @@
+"""The robot's record of its views, derived from view poses on the internal map (SPEC §3, §14)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from alcon.sim.scene import Scene
+from alcon.sim.sensor import fov_rays
+from alcon.sim.views import ViewRecord, record_views
+from alcon.world.grid import FREE, OCCUPIED, UNKNOWN, Grid
+from alcon.world.workspace import Workspace
+
+EAST = 0.0
+
+
+def free_map(size: int = 81) -> np.ndarray:
+    return np.full((size, size), FREE, dtype=np.uint8)
+
+
+def one_view(cells: np.ndarray, cell: tuple[int, int], yaw: float = EAST) -> np.ndarray:
+    out = np.full(cells.shape, np.inf)
+    record_views(cells, fov_rays(0.1), [(cell, yaw)], out)
+    return out
+
+
+def test_a_view_on_a_known_open_map_records_each_cells_distance() -> None:
+    seen = one_view(free_map(), (40, 40))
+    assert seen[40, 40] == 0.0
+    assert seen[40, 60] == pytest.approx(2.0)
+    assert seen[40, 72] == pytest.approx(3.2) and np.isinf(seen[40, 73])  # the range
+    assert np.isinf(seen[40, 30])  # behind
+    assert np.isinf(seen[60, 40])  # 90 degrees off the heading
+    assert seen[47, 60] == pytest.approx(math.hypot(7, 20) * 0.1)  # 19.3 degrees off: inside the 40 degree sector
+    assert np.isinf(seen[48, 60])  # 21.8 degrees off: outside
+
+
+def test_unknown_cells_are_neither_seen_nor_in_the_way() -> None:
+    cells = free_map()
+    cells[40, 41:46] = UNKNOWN
+    seen = one_view(cells, (40, 40))
+    assert np.isinf(seen[40, 41:46]).all()  # the map does not know them
+    assert seen[40, 50] == pytest.approx(1.0)  # the ray passes them
+
+
+def test_a_known_obstacle_is_seen_and_hides_what_lies_behind_it() -> None:
+    cells = free_map()
+    cells[35:46, 45] = OCCUPIED
+    seen = one_view(cells, (40, 40))
+    assert seen[40, 45] == pytest.approx(0.5)
+    assert np.isinf(seen[40, 46]) and np.isinf(seen[40, 50])
+
+
+def test_the_robots_own_cell_never_blocks_its_view() -> None:
+    cells = free_map()
+    cells[40, 40] = OCCUPIED
+    seen = one_view(cells, (40, 40))
+    assert seen[40, 40] == 0.0 and seen[40, 50] == pytest.approx(1.0)
+    assert cells[40, 40] == OCCUPIED  # the map is left as it was
+
+
+def test_views_are_derived_on_the_map_of_the_next_update() -> None:
+    record = ViewRecord((81, 81), 0.1)
+    cells = free_map()
+    record.add((40, 40), EAST)
+    record.add((40, 40), EAST)
+    record.add((40, 50), math.pi)  # at 1 m east, looking back west
+    assert record.pending == 3 and np.isinf(record.view_distance_m).all()
+    cells[30:51, 45] = OCCUPIED  # a wall between the two poses, mapped after the views
+    record.update(cells)
+    assert record.pending == 0
+    assert record.view_distance_m[40, 45] == pytest.approx(0.5)  # the wall, from either side
+    assert record.view_distance_m[40, 43] == pytest.approx(0.3)  # from (40, 40), facing it
+    assert record.view_distance_m[40, 47] == pytest.approx(0.3)  # from (40, 50), facing it
+    assert np.isinf(record.view_distance_m[40, 60])  # 2 m east of the first pose, behind the wall
+    assert record.visited_cells.tolist() == [[40, 40], [40, 50]]
+    record.visit((3, 4))
+    assert record.visited_cells.tolist() == [[40, 40], [40, 50], [3, 4]]
+
+
+def test_a_moved_record_keeps_every_cell_in_place() -> None:
+    record = ViewRecord((81, 81), 0.1)
+    record.add((40, 40), EAST)
+    record.update(free_map())
+    moved = record.moved((5, -2), (90, 90))
+    assert moved.view_distance_m.shape == (90, 90)
+    assert moved.view_distance_m[45, 58] == pytest.approx(2.0)  # (40, 60) of the old grid
+    assert moved.visited_cells.tolist() == [[45, 38]]
+    assert np.isfinite(moved.view_distance_m).sum() == np.isfinite(record.view_distance_m).sum()
+
+
+def test_the_derivation_never_misses_a_cell_the_sensor_saw() -> None:
+    # Pillars in a room: every cell the simulator's sensor saw from a pose is derived as seen
+    # from at most that pose's distance (unknown cells do not block the derived rays).
+    rng = np.random.default_rng(3)
+    truth = free_map(61)
+    truth[rng.random(truth.shape) < 0.06] = OCCUPIED
+    truth[30, 30] = FREE
+    scene = Scene(Workspace("pillars", Grid.from_cells(truth)))
+    internal = np.full(truth.shape, UNKNOWN, dtype=np.uint8)
+    record = ViewRecord(truth.shape, 0.1)
+    visible = []
+    for k in range(9):
+        yaw = 2 * math.pi * k / 9
+        cells = scene.sensor.visible_cells((30, 30), yaw)
+        internal[cells[:, 0], cells[:, 1]] = truth[cells[:, 0], cells[:, 1]]
+        record.add((30, 30), yaw)
+        visible.append(cells)
+    record.update(internal)
+    for cells in visible:
+        d = np.hypot(cells[:, 0] - 30, cells[:, 1] - 30) * 0.1
+        assert (record.view_distance_m[cells[:, 0], cells[:, 1]] <= d + 1e-12).all()
+    assert np.isinf(record.view_distance_m[internal == UNKNOWN]).all()
