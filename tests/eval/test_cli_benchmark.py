@@ -24,7 +24,8 @@ SPEC_COLUMNS = (
     "shortest_m", "path_m", "success", "spl", "soft_spl", "dtg_m", "decisions", "decision_ms_median",
 )
 EPISODE_COLUMNS = [c for c in SPEC_COLUMNS[:18] if c != "planner"] + ["shortest_m"]
-SUMMARY_KEYS = {"alcon_version", "seed", "episodes", "budget", "workspaces", "k_range_m", "prior_failure_rate", "planners", "paired"}
+SUMMARY_KEYS = {"alcon_version", "seed", "episodes", "budget", "workspaces", "k_range_m", "prior_failure_rate", "planners", "paired",
+                "sets", "calibration"}
 PLANNER_KEYS = {"n", "spl", "spl_ci95", "success_rate", "soft_spl", "dtg_m", "path_m", "decisions", "decision_ms_median"}
 
 
@@ -161,6 +162,39 @@ def test_benchmark_prints_the_table_and_the_budget(shared_workspaces: Path, tmp_
     printed = capsys.readouterr().out
     assert "| planner | n | SPL |" in printed and "\n| nf | 1 |" in printed
     assert "budget: 60 decisions or 150.0 m per episode" in printed
+
+
+def test_two_workspace_sets_get_a_block_each(shared_workspaces: Path, tmp_path: Path, capsys) -> None:
+    """An apartment and a copy of another one in a folder of its own: two sets, each with its block."""
+    import shutil
+
+    first, second = maps(shared_workspaces)[:2]
+    other = tmp_path / "other"
+    other.mkdir()
+    stem = Path(second).with_suffix("")
+    for f in stem.parent.glob(stem.name + ".*"):
+        shutil.copy(f, other / f.name)
+    out = tmp_path / "out"
+    assert main(["benchmark", "--workspaces", first, str(other), "--planners", "rf,nf", "--episodes", "4", "--out", str(out),
+                 "--quiet", "--no-furnish"]) == 0
+    printed = capsys.readouterr().out
+    s = json.loads((out / "summary.json").read_text())
+    assert list(s["sets"]) == ["apartments", "other"]
+    rows = read_rows(out)
+    for name, block in s["sets"].items():
+        mine = [r for r in rows if Path(str(r["workspace"])).parent.name == name]
+        assert block["episodes"] == len({r["episode"] for r in mine})
+        for p in ("rf", "nf"):
+            spl = [r["spl"] for r in mine if r["planner"] == p]
+            assert block["planners"][p]["n"] == len(spl)
+            if spl:
+                assert block["planners"][p]["spl"] == pytest.approx(np.mean(spl))
+        assert block["paired"]["nf-rf"]["n"] == block["episodes"]
+        assert f"### Set `{name}` ({block['episodes']} episodes)" in printed
+        assert f"## Set `{name}` ({block['episodes']} episodes)" in (out / "report.md").read_text()
+    assert sum(b["episodes"] for b in s["sets"].values()) == 4
+    assert s["calibration"]["used_by"] == [] and not s["calibration"]["fallback"]
+    assert "## All sets pooled" in printed and "| nf-rf |" in printed
 
 
 def test_shortest_is_recomputable_from_the_plain_maps(bench_plain, ell_from_map) -> None:

@@ -28,13 +28,17 @@ def rows(make_row: Callable[..., EpisodeRow]) -> list[EpisodeRow]:
     ]
 
 
-def summary_of(rows: Sequence[EpisodeRow], k_range_m: tuple[float, float] = (0.5, 6.0)) -> Summary:
-    header: SummaryHeader = {
+def header(k_range_m: tuple[float, float] = (0.5, 6.0), workspaces: Sequence[str] = ("procedural:0",)) -> SummaryHeader:
+    return {
         "alcon_version": "0", "seed": 0, "episodes": 8, "budget": {"decisions": 60, "path_m": 150.0},
-        "workspaces": ["procedural:0"], "k_range_m": list(k_range_m), "prior_failure_rate": 0.0, "n_targets": 1,
+        "workspaces": list(workspaces), "k_range_m": list(k_range_m), "prior_failure_rate": 0.0, "n_targets": 1,
         "rf_decisions": 5, "furnish": {"enabled": True, "seed": 0}, "skipped_episodes": 0,
+        "calibration": {"used_by": [], "file": "calibration.json", "sha256": None, "fallback": False, "problem": None},
     }
-    return build_summary(header, ("rf", "nf"), rows)
+
+
+def summary_of(rows: Sequence[EpisodeRow], k_range_m: tuple[float, float] = (0.5, 6.0)) -> Summary:
+    return build_summary(header(k_range_m), ("rf", "nf"), rows)
 
 
 @pytest.mark.parametrize(
@@ -128,3 +132,31 @@ def test_figures_without_matplotlib_raise_import_error_for_the_report(
     text = report.write_report(tmp_path, summary, rows).read_text()
     assert "png" not in text and "| rf |" in text
     assert list(tmp_path.iterdir()) == [tmp_path / "report.md"]
+
+
+def test_alcon_beside_alc_and_on_is_drawn(tmp_path: Path, make_row: Callable[..., EpisodeRow]) -> None:
+    pytest.importorskip("matplotlib")
+    rows = [make_row(episode=i, planner=p, k_m=k, spl=s) for p, s in (("on", 0.3), ("alc", 0.4), ("alcon", 0.42))
+            for i, k in enumerate(K_M)]
+    bins = k_bins_m(0.5, 6.0)
+    k = np.linspace(0.5, 6.0, 12)
+    path = figures.alcon_vs_k(tmp_path / "a.png", k_bin_table(("on", "alc", "alcon"), rows, bins), bins, k, 1.0 - k / 12.0, "alcon")
+    with Image.open(path) as im:
+        assert im.format == "PNG" and im.size == (720, 624)  # 6 x 5.2 inches at 120 dpi
+    assert [p.name for p in tmp_path.iterdir()] == ["a.png"]
+
+
+def test_the_report_has_a_block_per_workspace_set(tmp_path: Path, make_row: Callable[..., EpisodeRow]) -> None:
+    maps = ["/m/apartments/a.yaml", "/m/apartments/b.yaml", "/m/buildings/c.yaml"]
+    rows = [make_row(episode=i, planner=p, workspace=w, spl=s) for i, w in enumerate(maps) for p, s in (("rf", 0.2 + 0.1 * i), ("nf", 0.5))]
+    summary = build_summary(header(workspaces=maps), ("rf", "nf"), rows)
+    blocks = report.set_blocks(summary)
+    assert blocks[0] == "## Set `apartments` (2 episodes)"
+    text = "\n".join(blocks)
+    # apartments: rf 0.2, 0.3 -> 0.250; buildings: rf 0.4; nf − rf 0.25 and 0.1
+    assert "| rf | 2 | 0.250 |" in text and "| rf | 1 | 0.400 |" in text
+    assert "| nf-rf | +0.250 |" in text and "| nf-rf | +0.100 |" in text
+    written = report.write_report(tmp_path, summary, rows).read_text()
+    assert "## Results (all sets pooled)" in written and "## Set `buildings` (1 episodes)" in written
+    apartments = [r for r in rows if "apartments" in r.workspace]
+    assert report.set_blocks(build_summary(header(workspaces=maps[:2]), ("rf", "nf"), apartments)) == []  # one set: the pooled block

@@ -13,6 +13,7 @@ from alcon.eval.benchmark import BenchmarkConfig
 from alcon.eval.runner import RunConfig
 from alcon.eval.store import EpisodeStore
 from alcon.eval.study import k_sweep, prior_failure, w_alc_curves
+from alcon.learning.calibration import Calibration, CalibrationBin
 from alcon.learning.fusion import RULES
 from alcon.sim.episodes import EpisodeConfig
 
@@ -34,16 +35,18 @@ def row_line(text: str, name: str, after: str = "") -> str:
 
 def test_w_alc_curves_are_the_fusion_rules_and_follow_k_max() -> None:
     k = np.array([0.0, 3.0, 6.0])
-    at6 = w_alc_curves(k, 1.0, 1.0, k_max_m=6.0)
-    at10 = w_alc_curves(k, 1.0, 1.0, k_max_m=10.0)
-    assert list(at6) == list(RULES)
+    at6 = w_alc_curves(k, k_max_m=6.0)
+    at10 = w_alc_curves(k, k_max_m=10.0)
+    assert list(at6) == [r for r in RULES if r != "inverse-variance"]  # no calibration, no calibrated curve
     # linear: 1 - K/K_max, by hand.
     assert at6["linear"] == pytest.approx([1.0, 0.5, 0.0])
     assert at10["linear"] == pytest.approx([1.0, 0.7, 0.4])
-    # The other rules do not depend on K_max: 1 / (2 + K²/4) with σ = 1 m, and exp(-K / 2 m).
     for w in (at6, at10):
-        assert w["inverse-variance"] == pytest.approx([0.5, 1 / 4.25, 1 / 11])
         assert w["exp"] == pytest.approx([1.0, math.exp(-1.5), math.exp(-3.0)])
+    # σ_ON = 1 m, no excess at K = 2 m: σ²_ALC = K²/4, w = 1 / (1 + K²/4)
+    cal = Calibration(1.0, (CalibrationBin(1.0, 3.0, 50, 2.0, 1.0, 1.0, 0.0),), "0" * 64, "hand", {})
+    assert list(w_alc_curves(k, 6.0, cal)) == list(RULES)
+    assert w_alc_curves(k, 6.0, cal)["inverse-variance"] == pytest.approx([1.0, 1 / 3.25, 0.1])
 
 
 @pytest.mark.slow
@@ -72,16 +75,20 @@ def test_k_sweep_bins_a_non_default_k_range(tmp_path: Path) -> None:
     summary = json.loads((tmp_path / "k" / "benchmark" / "summary.json").read_text())
     assert summary["k_range_m"] == [1.0, 10.0]
     assert f"| {summary['planners']['nf']['spl']:.3f} |" in row_line(text, "nf")
-    pytest.importorskip("torch")  # the shipped models' σ
     # w_ALC at the bin centres 1.5, 3, 6 and 9 m: the linear rule with K_max = 10 m is 1 - K/10.
     assert record["w_alc"]["k_m"] == [1.5, 3.0, 6.0, 9.0]
     assert record["w_alc"]["linear"] == pytest.approx([0.85, 0.7, 0.4, 0.1])
     assert record["w_alc"]["exp"] == pytest.approx([math.exp(-k / 2) for k in (1.5, 3.0, 6.0, 9.0)])
     assert "| linear | 0.850 | 0.700 | 0.400 | 0.100 |" in text
     assert "| rule | K=1.5 m | K=3 m | K=6 m | K=9 m |" in text
+    # default alcon is the calibrated rule: its weights are the inverse-variance ones, listed first
+    assert record["w_alc"]["alcon"] == pytest.approx(record["w_alc"]["inverse-variance"])
+    assert row_line(text, "alcon (calibrated inverse-variance)", "## w_ALC at the bin centres")
+    assert record["calibration"]["used_by"] == [] and record["calibration"]["sha256"] is not None
     pytest.importorskip("matplotlib")
     assert (tmp_path / "k" / "w_alc.png").is_file() and "![w_alc.png](w_alc.png)" in text
     assert (tmp_path / "k" / "benchmark" / "spl_vs_k.png").is_file()
+    assert not (tmp_path / "k" / "alcon_vs_k.png").exists()  # alcon was not run
 
 
 @pytest.mark.slow

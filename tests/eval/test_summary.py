@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from alcon.eval.rows import EpisodeRow
-from alcon.eval.summary import SummaryHeader, build_summary, paired_summary, planner_summary
+from alcon.eval.summary import SummaryHeader, build_summary, paired_summary, planner_summary, workspace_set
 
 # planner, episode, spl, success, soft_spl, dtg_m, path_m, decisions, decision_ms_median
 TABLE = [
@@ -27,6 +27,7 @@ HEADER: SummaryHeader = {
     "alcon_version": "0.1.0", "seed": 3, "episodes": 3, "budget": {"decisions": 60, "path_m": 150.0},
     "workspaces": ["procedural:0"], "k_range_m": [0.5, 6.0], "prior_failure_rate": 0.0, "n_targets": 1,
     "rf_decisions": 5, "furnish": {"enabled": True, "seed": 0}, "skipped_episodes": 0,
+    "calibration": {"used_by": [], "file": "calibration.json", "sha256": None, "fallback": False, "problem": None},
 }
 
 
@@ -112,3 +113,60 @@ def test_a_planner_without_rows(rows: list[EpisodeRow]) -> None:
     assert g["n"] == 0
     assert np.isnan(g["spl"]) and np.isnan(g["decision_ms_median"])
     assert s["paired"]["ghost-rf"]["n"] == 0
+
+
+# Per workspace set: two apartments, a building floor and a procedural home. Episodes 0 and 1 are
+# apartments, 2 a building floor, 3 a procedural home; planners a and b.
+SET_TABLE = [
+    ("a", 0, "/maps/apartments/r2v_1.yaml", 0.4),
+    ("b", 0, "/maps/apartments/r2v_1.yaml", 0.5),
+    ("a", 1, "/maps/apartments/r2v_2.yaml", 0.2),
+    ("b", 1, "/maps/apartments/r2v_2.yaml", 0.4),
+    ("a", 2, "/maps/buildings/GDC4.yaml", 0.6),
+    ("b", 2, "/maps/buildings/GDC4.yaml", 0.1),
+    ("a", 3, "procedural:7", 0.3),
+]
+SET_HEADER: SummaryHeader = {**HEADER, "episodes": 4,
+                             "workspaces": ["/maps/apartments/r2v_1.yaml", "/maps/apartments/r2v_2.yaml", "/maps/buildings/GDC4.yaml",
+                                            "procedural:7"]}
+
+
+@pytest.fixture(scope="module")
+def set_rows(make_row: Callable[..., EpisodeRow]) -> list[EpisodeRow]:
+    return [make_row(planner=p, episode=e, workspace=w, spl=spl) for p, e, w, spl in SET_TABLE]
+
+
+def test_workspace_sets_are_folders_or_procedural() -> None:
+    assert workspace_set("/work/shared/data/workspaces/apartments/r2v_0001.yaml") == "apartments"
+    assert workspace_set("../data/buildings/willow_full.yaml") == "buildings"
+    assert workspace_set("procedural:12") == "procedural"
+    assert workspace_set("plan.yaml") == "."
+
+
+def test_per_set_blocks_on_hand_made_rows(set_rows: list[EpisodeRow]) -> None:
+    s = build_summary(SET_HEADER, ("a", "b"), set_rows)
+    assert list(s["sets"]) == ["apartments", "buildings", "procedural"]
+    apt, bld, proc = (s["sets"][k] for k in ("apartments", "buildings", "procedural"))
+    assert (apt["episodes"], bld["episodes"], proc["episodes"]) == (2, 1, 1)
+    assert apt["planners"]["a"]["spl"] == pytest.approx(0.3) and apt["planners"]["b"]["spl"] == pytest.approx(0.45)
+    assert apt["planners"]["a"]["n"] == 2
+    # b − a per apartment episode: +0.1, +0.2
+    assert apt["paired"]["b-a"]["delta_spl"] == pytest.approx(0.15) and apt["paired"]["b-a"]["n"] == 2
+    lo, hi = apt["paired"]["b-a"]["ci95"]
+    assert 0.1 - 1e-9 <= lo <= 0.15 <= hi <= 0.2 + 1e-9
+    assert bld["paired"]["b-a"]["delta_spl"] == pytest.approx(-0.5) and bld["paired"]["b-a"]["ci95"] == pytest.approx([-0.5, -0.5])
+    assert proc["planners"]["b"]["n"] == 0 and proc["paired"]["b-a"]["n"] == 0
+    # the pooled block is all of them: a 1.5 / 4, b 1.0 / 3; b − a on episodes 0..2: 0.1, 0.2, −0.5
+    assert s["planners"]["a"]["spl"] == pytest.approx(0.375) and s["planners"]["b"]["spl"] == pytest.approx(1 / 3)
+    assert s["paired"]["b-a"]["delta_spl"] == pytest.approx(-0.2 / 3) and s["paired"]["b-a"]["n"] == 3
+
+
+def test_a_set_block_is_the_set_rows_summary(set_rows: list[EpisodeRow]) -> None:
+    # the set's block is planner_summary on its rows, with the bootstrap stream named after the set
+    apt = [r for r in set_rows if r.workspace.startswith("/maps/apartments/")]
+    s = build_summary(SET_HEADER, ("a", "b"), apt)
+    assert s["sets"]["apartments"]["planners"]["a"]["spl"] == s["planners"]["a"]["spl"]
+    mine = planner_summary("a", [r for r in apt if r.planner == "a"], scope="apartments")
+    assert s["sets"]["apartments"]["planners"]["a"]["spl_ci95"] == mine["spl_ci95"]
+    # the header's sets without rows still get a block
+    assert s["sets"]["buildings"]["planners"]["a"]["n"] == 0

@@ -1,4 +1,4 @@
-"""The geometric planners ``rf``, ``nf`` and ``oracle`` on a hand-drawn internal map (SPEC §7).
+"""The geometric planners ``rf``, ``nf``, ``oracle`` and ``oracle-map`` on hand-drawn maps (SPEC §7).
 
 The map (11 x 41 cells, row 0 = min y) is a known corridor, rows 1..9 x cols 2..31, walled at
 rows 0 and 10. Two frontiers lead out of it:
@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 
 from alcon.errors import AlconError
-from alcon.planners.geometric import NearestFrontier, NearestFrontierConfig, Oracle, RandomFrontier
+from alcon.planners.geometric import NearestFrontier, NearestFrontierConfig, Oracle, OracleMap, RandomFrontier
 from alcon.planners.registry import make_planner
 from alcon.planning.decision import Decision, Subgoal
 from alcon.planning.frontiers import FrontierCluster
@@ -26,7 +26,9 @@ from alcon.sim.detection import Detection
 from alcon.sim.episodes import EpisodeSpec, TargetSpec
 from alcon.sim.observation import Observation
 from alcon.sim.prior import Drift, Prior
+from alcon.world.geodesic import GridGraph
 from alcon.world.grid import FREE, OCCUPIED, UNKNOWN, Grid
+from alcon.world.traversability import main_component, traversable_mask
 
 WEST_GOAL = (5, 2)
 EAST_GOAL = (5, 31)
@@ -245,3 +247,88 @@ def test_detected_target_label_is_approached_by_nf_but_not_rf() -> None:
     other = decision_at((5, 10), detections=(mug(2.58, 0.57, label="cup"),))
     nf.reset(other.obs, np.random.default_rng(0))
     assert nf.plan(other).subgoal == Subgoal(WEST_GOAL)
+
+
+# oracle-map on a hand-made case. The true map (11 x 41 cells) is a room walled all round, split
+# by a wall at col 20, rows 1..5; the way round is through rows 7..8 (rows 6 and 9 are within the
+# 0.18 m radius of the wall's end and of the south wall). The robot stands at (3, 10), the PVP is
+# (3, 30). The true shortest path goes down to the gap and back up: from (3, 10) to (7, 20) is
+# 4 diagonal and 6 straight steps, and the same again to (3, 30): (12 + 8√2) cells = 2.3314 m.
+
+TRUE_PATH_M = (12 + 8 * math.sqrt(2)) * 0.1
+
+
+def split_room() -> np.ndarray:
+    cells = np.full((11, 41), FREE, dtype=np.uint8)
+    cells[[0, 10], :] = OCCUPIED
+    cells[:, [0, 40]] = OCCUPIED
+    cells[1:6, 20] = OCCUPIED
+    return cells
+
+
+def seen_up_to(cells: np.ndarray, last_col: int) -> np.ndarray:
+    """The internal map when everything up to ``last_col`` has been seen."""
+    internal = np.full(cells.shape, UNKNOWN, dtype=np.uint8)
+    internal[:, : last_col + 1] = cells[:, : last_col + 1]
+    return internal
+
+
+def oracle_map() -> OracleMap:
+    world = Grid.from_cells(split_room())
+    graph = GridGraph.build(main_component(traversable_mask(world)), 0.1)
+    return OracleMap(truth((3, 30), box_xy=(3.05, 0.75), box_size=(0.3, 0.3)), world, graph)
+
+
+def on_a_true_shortest_path(cell: tuple[int, int]) -> bool:
+    world = Grid.from_cells(split_room())
+    graph = GridGraph.build(main_component(traversable_mask(world)), 0.1)
+    via = graph.field(np.array([(3, 10)])).distance_m[cell] + graph.field(np.array([(3, 30)])).distance_m[cell]
+    return bool(np.isclose(via, TRUE_PATH_M))
+
+
+def test_oracle_map_drives_the_true_path_as_far_as_the_internal_map_knows_it() -> None:
+    planner = oracle_map()
+    d = Decision(observation(seen_up_to(split_room(), 24), (3, 10), labels=("mug",)))
+    planner.reset(d.obs, np.random.default_rng(0))
+    choice = planner.plan(d)
+    assert choice.reason == "approach target" and choice.cell is not None
+    r, c = choice.cell
+    # the farthest seen cell of the true path: col 24, on a true shortest path, reached just as short
+    assert c == 24 and on_a_true_shortest_path((r, c))
+    world = Grid.from_cells(split_room())
+    graph = GridGraph.build(main_component(traversable_mask(world)), 0.1)
+    assert d.distance_m([(r, c)])[0] == pytest.approx(graph.field(np.array([(3, 10)])).distance_m[r, c])
+    # on arrival it faces the path 1 m (10 cells) further on, east of col 24
+    assert choice.subgoal is not None and choice.subgoal.look_at_xy is not None and choice.subgoal.look_at_xy[0] > 2.45
+
+
+def test_oracle_map_goes_to_the_pvp_when_the_map_is_known() -> None:
+    planner = oracle_map()
+    d = Decision(observation(split_room(), (3, 10), labels=("mug",)))
+    planner.reset(d.obs, np.random.default_rng(0))
+    goal = planner.plan(d).subgoal
+    # the PVP (3, 30), facing the landmark box x 2.9..3.2, y 0.6..0.9: its point nearest (3.05, 0.35)
+    assert goal is not None and goal.cell == (3, 30) and goal.look_at_xy == pytest.approx((3.05, 0.6))
+    path = d.path_to(goal.cell)
+    steps = np.hypot(*np.diff(path, axis=0).T).sum() * 0.1
+    assert steps == pytest.approx(TRUE_PATH_M)  # nf's straight line east would meet the wall
+
+
+def test_oracle_map_ignores_other_instances_of_the_label() -> None:
+    planner = oracle_map()
+    d = Decision(observation(split_room(), (3, 10), detections=(mug(1.55, 0.75),), labels=("mug",)))
+    planner.reset(d.obs, np.random.default_rng(0))
+    assert planner.plan(d).cell == (3, 30)
+
+
+def test_oracle_map_refuses_a_true_map_that_is_not_the_robots() -> None:
+    internal = seen_up_to(split_room(), 24)
+    internal[8, 5] = OCCUPIED  # a chair the planner's true map does not have (another furnishing)
+    planner = oracle_map()
+    with pytest.raises(AlconError, match="furnish seed"):
+        planner.reset(observation(internal, (3, 10)), np.random.default_rng(0))
+
+
+def test_the_registry_builds_oracle_map_only_with_the_truth() -> None:
+    with pytest.raises(AlconError, match="truth"):
+        make_planner("oracle-map")

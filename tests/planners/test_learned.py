@@ -86,3 +86,24 @@ def test_alcon_with_full_weight_follows_alc() -> None:
     choice = planner.choose(d)
     assert choice.cell is not None and choice.cell[1] == 40
     assert choice.points_xy["p"] == pytest.approx(choice.points_xy["p_ALC"])
+
+
+def test_alcon_weighs_by_its_calibration(tmp_path) -> None:
+    from alcon.learning.calibration import calibration_document, calibration_table, write_calibration
+    from alcon.learning.weights import read_sidecar
+
+    # 40 decisions at K = 1 m with p_ON off by (2, 0) and p_ALC by (0.5, 0.5): σ²_ON = 2 and
+    # σ²_ALC = 0.25 = K²/4 (no excess); w = 2 / 2.25 at the episode's K = 1 m.
+    n = 40
+    table = calibration_table([1.0] * n, [(2.0, 0.0)] * n, [(0.5, 0.5)] * n, range(n), [5.0] * n, ((0.5, 2.0),))
+    models = {kind: {"sha256": read_sidecar(kind)["sha256"]} for kind in ("on", "alc")}
+    path = write_calibration(tmp_path / "c.json", calibration_document(table, {"models": models}))
+    on = LearnedOn(tfp=TrainingFreePlanner(similarity=TableSimilarity({})))
+    planner = Alcon(on=on, fusion=FusionConfig(calibration_path=str(path)))
+    d = decision((25, 28), k_m=1.0)
+    planner.reset(d.obs, np.random.default_rng(0))
+    assert planner.fusion.rule == "inverse-variance"
+    assert planner.w_alc == pytest.approx(2 / 2.25)
+    choice = planner.choose(d)
+    p_on, p_alc = np.array(choice.points_xy["p_ON"]), np.array(choice.points_xy["p_ALC"])
+    assert choice.points_xy["p"] == pytest.approx(tuple(planner.w_alc * p_alc + (1 - planner.w_alc) * p_on))

@@ -6,7 +6,7 @@ import pytest
 
 from alcon.errors import AlconError
 from alcon.learning.fusion import RULES
-from alcon.planners.registry import PLANNER_NAMES, PLANNERS, RULE_VARIANTS, make_planner, parse_planners
+from alcon.planners.registry import CALIBRATED, PLANNER_NAMES, PLANNERS, RULE_VARIANTS, make_planner, parse_planners
 from alcon.sim.episodes import EpisodeConfig
 
 
@@ -44,3 +44,24 @@ def test_unknown_names_are_refused_with_the_list() -> None:
     assert parse_planners(" nf,rf,nf ,alcon:exp") == ("nf", "rf", "alcon:exp")
     with pytest.raises(AlconError, match="empty"):
         parse_planners(" , ")
+
+
+def test_alcon_is_the_calibrated_rule_and_falls_back_to_linear_with_one_warning(monkeypatch: pytest.MonkeyPatch, tmp_path) -> None:
+    pytest.importorskip("torch")
+    from alcon.learning import calibration
+
+    assert CALIBRATED == ("alcon", "alcon:inverse-variance")
+    shipped = make_planner("alcon")
+    assert shipped.fusion.rule == "inverse-variance" and shipped.resolved.calibration is not None  # type: ignore[attr-defined]
+    monkeypatch.setattr(calibration, "_shipped", lambda: tmp_path / "calibration.json")  # no such file
+    with pytest.warns(calibration.CalibrationWarning, match="calibration file not found.*linear") as caught:
+        planners = [make_planner("alcon"), make_planner("alcon:inverse-variance"), make_planner("alcon")]
+    assert len(caught) == 1
+    assert [p.name for p in planners] == ["alcon", "alcon:inverse-variance", "alcon"]
+    for p in planners:
+        assert p.fusion.rule == "linear" and p.resolved.fallback  # type: ignore[attr-defined]
+        assert p.fusion.w_alc(3.0) == pytest.approx(0.5)  # type: ignore[attr-defined]
+
+
+def test_oracle_map_is_registered() -> None:
+    assert "oracle-map" in PLANNER_NAMES and PLANNER_NAMES[-2:] == ("oracle", "oracle-map")

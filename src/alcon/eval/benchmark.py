@@ -26,7 +26,9 @@ from alcon.eval.report import write_report
 from alcon.eval.rows import EpisodeRow
 from alcon.eval.runner import RunConfig, episode_spec, run_episode
 from alcon.eval.store import EpisodeStore
-from alcon.eval.summary import Summary, SummaryHeader, build_summary
+from alcon.eval.summary import CalibrationInfo, Summary, SummaryHeader, build_summary
+from alcon.learning.calibration import CalibrationWarning, calibration_or_fallback
+from alcon.planners.registry import CALIBRATED
 
 Job = tuple[int, tuple[str, ...]]
 
@@ -63,7 +65,18 @@ def run_job(run: RunConfig, job: Job) -> tuple[int, list[EpisodeRow]]:
         spec = episode_spec(run, episode)
     if spec is None:
         return episode, []
-    return episode, [run_episode(run, spec, p) for p in planners]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", CalibrationWarning)  # said once, by run_benchmark
+        return episode, [run_episode(run, spec, p) for p in planners]
+
+
+def calibration_info(planners: Sequence[str]) -> CalibrationInfo:
+    """What the run's calibrated planners will read; warns once when they fall back to ``linear``."""
+    used_by = [p for p in planners if p in CALIBRATED]
+    status = calibration_or_fallback(warn=bool(used_by))
+    cal = status.calibration
+    return {"used_by": used_by, "file": status.source, "sha256": None if cal is None else cal.sha256,
+            "fallback": bool(used_by) and cal is None, "problem": status.problem}
 
 
 def _strict_json(value: object) -> object:
@@ -124,6 +137,7 @@ def run_benchmark(config: BenchmarkConfig) -> Summary:
     db_path = out / "episodes.sqlite"
     if db_path.exists() and not config.resume:
         raise AlconError("already holds a benchmark; pass --resume to continue it or choose another --out", db_path)
+    calibration = calibration_info(config.planners)
     store = EpisodeStore(db_path)
     try:
         fingerprint = _fingerprint(config)
@@ -177,6 +191,7 @@ def run_benchmark(config: BenchmarkConfig) -> Summary:
         "rf_decisions": ep.rf_decisions,
         "furnish": {"enabled": config.run.furnish_seed is not None, "seed": config.run.furnish_seed},
         "skipped_episodes": len(skipped),
+        "calibration": calibration,
     }
     summary = build_summary(header, config.planners, rows)
     # Both outputs are written to a temporary file and renamed into place (alcon._io): a kill

@@ -194,3 +194,48 @@ def write_benchmark_figures(out: Path, summary: Summary, rows: Sequence[EpisodeR
     spl_bar(out, summary)
     spl_vs_k(out, summary, rows)
     return [("SPL by planner", "spl_bar.png"), ("SPL against K", "spl_vs_k.png")]
+
+
+def alcon_vs_k(
+    path: Path,
+    table: dict[str, list[dict[str, float]]],
+    bins: Sequence[tuple[float, float]],
+    k_m: NDArray[np.float64],
+    w_alc: NDArray[np.float64],
+    w_label: str,
+) -> Path:
+    """Default ALCON beside ALC and ON (SPEC §11): above, SPL per K bin with 95% bands of the
+    :func:`k_bin_table` ``table`` (planners ``on``, ``alc``, ``alcon``, as present), plotted at the
+    bin centres; below, the w_ALC(K) that ALCON ran, with ALC's w = 1 and ON's w = 0."""
+    figure_cls, _ = _matplotlib()
+    fig = figure_cls(figsize=(6.0, 5.2))
+    top, bottom = fig.subplots(2, 1, sharex=True, gridspec_kw={"height_ratios": [3, 2]})
+    centres = np.array([(lo + hi) / 2 for lo, hi in bins])
+    colours = {"on": "#4C72B0", "alc": "#C44E52", "alcon": "black"}
+    bands: list[NDArray[np.float64]] = []
+    for p, cells in table.items():
+        colour = colours.get(p, "#8C8C8C")
+        mean = np.array([c["spl"] for c in cells])
+        lo = np.array([c["ci_lo"] for c in cells])
+        hi = np.array([c["ci_hi"] for c in cells])
+        top.plot(centres, mean, marker="o", color=colour, label=p, linewidth=2.0 if p == "alcon" else 1.3)
+        top.fill_between(centres, lo, hi, color=colour, alpha=0.12, linewidth=0)
+        bands += [lo, hi]
+    top.set_ylabel("SPL")
+    top.set_ylim(*band_ylim(bands))
+    top.grid(alpha=0.3)
+    top.legend(fontsize=8, frameon=False)
+    top.set_title("Default ALCON beside ALC and ON (95% bootstrap bands)", fontsize=10)
+    bottom.plot(k_m, w_alc, color="black", linewidth=2.0, label=w_label)
+    bottom.axhline(1.0, color=colours["alc"], linestyle="--", linewidth=1, label="alc (w = 1)")
+    bottom.axhline(0.0, color=colours["on"], linestyle="--", linewidth=1, label="on (w = 0)")
+    for edge_m, _ in bins[1:]:
+        bottom.axvline(edge_m, color="#cccccc", linewidth=0.8)
+        top.axvline(edge_m, color="#cccccc", linewidth=0.8)
+    bottom.set_ylim(-0.05, 1.08)
+    bottom.set_xlabel("prior uncertainty K (m)")
+    bottom.set_ylabel("w_ALC")
+    bottom.legend(fontsize=7, frameon=False, loc="lower left")
+    fig.tight_layout()
+    save_png(fig, path)
+    return path

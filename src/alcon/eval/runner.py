@@ -73,13 +73,13 @@ def run_episode(
     scene = scene_for(spec.workspace, config.furnish_seed)
     sim = Simulation(scene, spec, config.episode, np.random.default_rng([spec.seed, spec.episode, 1]))
     if isinstance(planner, str):
-        instance = make_planner(planner, truth=spec, episode=config.episode)
+        instance = make_planner(planner, truth=spec, episode=config.episode, furnish_seed=config.furnish_seed)
     elif isinstance(planner, Planner):
         instance = planner
     else:
         instance = planner(spec)
     times_ms = run_protocol(sim, instance, np.random.default_rng([spec.seed, spec.episode, 2]), trace)
-    dtg = 0.0 if sim.success else float(scene.goal_field(spec.object_ids).distance_m[sim.cell])
+    dtg = sim.distance_to_goal_m()
     return episode_row(spec, instance.name, sim, dtg, times_ms, config.furnish_seed)
 
 

@@ -1,37 +1,56 @@
-"""``alcon study``: the SPL-vs-K sweep and the prior-failure study (SPEC §11, §12; issue "beyond").
+"""``alcon study`` and ``alcon calibrate`` (SPEC §11, §12; issue "beyond").
 
 * ``k-sweep``: one benchmark over K ~ U[k_min, k_max] with every planner and ALCON under each
   w_ALC rule; SPL per K bin (:func:`alcon.eval.figures.k_bins_m` of the run's K range: 0.5–1, 1–2,
-  2–4, 4–6 m by default) with bootstrap CIs, and w_ALC(K) of each rule of
-  :data:`alcon.learning.fusion.RULES`, with the linear rule's K_max the run's k_max.
+  2–4, 4–6 m by default) with bootstrap CIs; w_ALC(K) of default ``alcon`` (the calibrated rule, or
+  ``linear`` without a calibration) and of each rule of :data:`alcon.learning.fusion.RULES`, with the
+  linear rule's K_max the run's k_max; default ALCON's curve and w_ALC(K) beside ALC's and ON's.
 * ``prior-failure``: one benchmark per catastrophic-failure rate (default 0, 0.3, 0.6) on the
   same episodes' seeds; SPL against the rate with CIs, and each planner's loss relative to rate 0.
+* ``calibrate`` (:func:`calibrate`): σ_ON and σ_ALC(K) of :mod:`alcon.learning.calibration`, measured
+  on procedural homes that no benchmark uses.
 
-Both write ``report.md`` and PNG figures into ``--out``; each benchmark keeps its own
+The studies write ``report.md`` and PNG figures into ``--out``; each benchmark keeps its own
 ``summary.json`` and ``episodes.sqlite`` below it, so a study can be resumed like a benchmark.
 """
 
 from __future__ import annotations
 
+import datetime as _dt
 import json
+import math
+import multiprocessing
+import time
+import warnings
 from collections.abc import Sequence
-from dataclasses import replace
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import cast
+from typing import Any, cast
 
 import numpy as np
 from numpy.typing import NDArray
+from tqdm import tqdm
 
 from alcon._io import atomic_write_text, ensure_writable_dir
+from alcon.errors import AlconError
 from alcon.eval.benchmark import BenchmarkConfig, run_benchmark
-from alcon.eval.figures import k_bin_table, k_bins_m, save_png
+from alcon.eval.figures import alcon_vs_k, k_bin_table, k_bins_m, save_png
 from alcon.eval.report import results_table
 from alcon.eval.rows import EpisodeRow
+from alcon.eval.runner import RunConfig, episode_spec, run_episode
 from alcon.eval.store import EpisodeStore
 from alcon.eval.summary import Summary
-from alcon.learning.fusion import RULES, FusionConfig, Rule
+from alcon.learning.calibration import Calibration, calibration_document, calibration_table, write_calibration
+from alcon.learning.fusion import RULES, FusionConfig, ResolvedFusion, Rule, resolve_fusion
+from alcon.planners.episode import Step
+from alcon.sim.episodes import EpisodeConfig
+from alcon.world.catalog import procedural_names
+from alcon.world.grid import UNKNOWN
 
 FAILURE_RATES: tuple[float, ...] = (0.0, 0.3, 0.6)
+DEFAULT_BENCHMARK_HOMES: int = 16
+"""The benchmark's default procedural homes are 0 .. this − 1 (``alcon.cli``): calibration stays off them."""
 
 
 def _rows(out: Path) -> list[EpisodeRow]:
@@ -42,28 +61,41 @@ def _rows(out: Path) -> list[EpisodeRow]:
         store.close()
 
 
-def w_alc_curves(k_m: NDArray[np.float64], sigma_on_m: float, sigma_alc_m: float, k_max_m: float = 6.0) -> dict[str, NDArray[np.float64]]:
-    """w_ALC(K) of each rule of :data:`~alcon.learning.fusion.RULES`, with the given σ for
-    inverse-variance and ``k_max_m`` as the linear rule's K_max."""
+def w_alc_curves(k_m: NDArray[np.float64], k_max_m: float = 6.0, calibration: Calibration | None = None) -> dict[str, NDArray[np.float64]]:
+    """w_ALC(K) of each rule of :data:`~alcon.learning.fusion.RULES` with ``k_max_m`` as the linear
+    rule's K_max; the inverse-variance rule only with a calibration."""
     # RULES holds exactly the names of the Rule literal; FusionConfig refuses any other.
-    return {rule: np.asarray(FusionConfig(rule=cast(Rule, rule), k_max_m=k_max_m).w_alc(k_m, sigma_on_m, sigma_alc_m), dtype=float)
-            for rule in RULES}
+    return {rule: np.asarray(FusionConfig(rule=cast(Rule, rule), k_max_m=k_max_m).w_alc(k_m, calibration), dtype=float)
+            for rule in RULES if rule != "inverse-variance" or calibration is not None}
 
 
-def _w_alc_figure(path: Path, sigma_on_m: float, sigma_alc_m: float, k_max_m: float) -> None:
-    """``w_alc.png``: w_ALC(K) per rule over [0, max(6 m, k_max)]; ImportError without matplotlib."""
+def default_rule_label(resolved: ResolvedFusion) -> str:
+    """``alcon`` and the rule it runs, e.g. ``alcon (calibrated inverse-variance)``."""
+    if resolved.fallback:
+        return "alcon (linear: no calibration)"
+    return "alcon (calibrated inverse-variance)" if resolved.calibration is not None else f"alcon ({resolved.config.rule})"
+
+
+def _w_alc_figure(path: Path, resolved: ResolvedFusion, k_max_m: float) -> None:
+    """``w_alc.png``: default ALCON's w_ALC(K) beside each rule's, with ALC (w = 1) and ON (w = 0);
+    ImportError without matplotlib."""
     from matplotlib.figure import Figure
 
     k = np.linspace(0.0, max(6.0, k_max_m), 121)
-    fig = Figure(figsize=(5.0, 3.2))
+    fig = Figure(figsize=(6.0, 3.8))
     ax = fig.add_subplot()
-    for rule, w in w_alc_curves(k, sigma_on_m, sigma_alc_m, k_max_m).items():
-        ax.plot(k, w, label=rule)
+    ax.plot(k, np.asarray(resolved.w_alc(k)), color="black", linewidth=2.5, label=default_rule_label(resolved))
+    for rule, w in w_alc_curves(k, k_max_m, resolved.calibration).items():
+        ax.plot(k, w, linewidth=1.2, label=rule)
+    ax.axhline(1.0, color="#C44E52", linestyle="--", linewidth=1, label="alc (w = 1)")
+    ax.axhline(0.0, color="#4C72B0", linestyle="--", linewidth=1, label="on (w = 0)")
     ax.set_xlabel("K (m)")
     ax.set_ylabel("w_ALC")
-    ax.set_ylim(0, 1.02)
-    ax.set_title(f"w_ALC(K) per rule (σ_ON={sigma_on_m:.2f} m, σ_ALC={sigma_alc_m:.2f} m, K_max={k_max_m:g} m)", fontsize=9)
-    ax.legend(fontsize=8, frameon=False)
+    ax.set_ylim(-0.03, 1.05)
+    cal = resolved.calibration
+    note = f"σ_ON={cal.sigma_on_m:.2f} m, σ_ALC(K) calibrated" if cal is not None else "no calibration"
+    ax.set_title(f"w_ALC(K) per rule\n{note}; linear K_max={k_max_m:g} m", fontsize=9)
+    ax.legend(fontsize=7, frameon=False, loc="lower left")
     fig.tight_layout()
     save_png(fig, path)
 
@@ -71,8 +103,10 @@ def _w_alc_figure(path: Path, sigma_on_m: float, sigma_alc_m: float, k_max_m: fl
 def k_sweep(config: BenchmarkConfig) -> Path:
     """Run the K sweep; returns the path of its report.
 
-    ``k_sweep.json`` holds the bins (``bins_m``), SPL per planner and bin (``spl``) and, with the
-    ``learn`` extra for the shipped σ, w_ALC per rule at the bin centres (``w_alc``).
+    ``k_sweep.json`` holds the bins (``bins_m``), SPL per planner and bin (``spl``), w_ALC at the
+    bin centres (``w_alc``: default ``alcon``'s and each rule's) and the calibration record of
+    ``summary.json``. Default ALCON's SPL curve and its w_ALC(K) are drawn beside ALC's and ON's
+    (``alcon_vs_k.png``).
     """
     out = ensure_writable_dir(config.out)
     summary = run_benchmark(replace(config, out=out / "benchmark"))
@@ -88,26 +122,34 @@ def k_sweep(config: BenchmarkConfig) -> Path:
         cells = [f"{c['spl']:.3f} [{c['ci_lo']:.3f}, {c['ci_hi']:.3f}] (n={int(c['n'])})" for c in table[p]]
         lines.append(f"| {p} | " + " | ".join(cells) + " |")
     figures = ["benchmark/spl_vs_k.png"]
-    record: dict[str, object] = {"bins_m": bins, "spl": table}
+    resolved = resolve_fusion(FusionConfig(k_max_m=episode.k_max_m), warn=False)  # the benchmark has said it
+    centres = np.array([(lo + hi) / 2 for lo, hi in bins])
+    default_w = np.asarray(resolved.w_alc(centres), dtype=float)
+    at = w_alc_curves(centres, episode.k_max_m, resolved.calibration)
+    lines += ["", "## w_ALC at the bin centres", "", "| rule | " + " | ".join(f"K={c:g} m" for c in centres) + " |",
+              "|---|" + "---|" * len(centres)]
+    lines.append(f"| {default_rule_label(resolved)} | " + " | ".join(f"{v:.3f}" for v in default_w) + " |")
+    lines += [f"| {rule} | " + " | ".join(f"{v:.3f}" for v in w) + " |" for rule, w in at.items()]
+    cal = resolved.calibration
+    if cal is not None:
+        sigma_alc = np.asarray(cal.sigma_alc_m(centres), dtype=float)
+        lines.append("| σ_ON (m) | " + " | ".join(f"{cal.sigma_on_m:.2f}" for _ in centres) + " |")
+        lines.append("| σ_ALC(K) (m) | " + " | ".join(f"{v:.2f}" for v in sigma_alc) + " |")
+        lines += ["", f"Calibration `{cal.source}` (sha256 {cal.sha256})."]
+    record: dict[str, object] = {"bins_m": bins, "spl": table,
+                                 "w_alc": {"k_m": centres.tolist(), "alcon": default_w.tolist(), **{r: w.tolist() for r, w in at.items()}},
+                                 "calibration": summary["calibration"]}
     try:
-        from alcon.learning.weights import SubgoalRegressor
-
-        sigmas: tuple[float, float] | None = (SubgoalRegressor("on").sigma_m, SubgoalRegressor("alc").sigma_m)
-    except ImportError:  # no torch: no shipped σ, so no inverse-variance curve to draw
-        sigmas = None
-    if sigmas is not None:
-        s_on, s_alc = sigmas
-        centres = np.array([(lo + hi) / 2 for lo, hi in bins])
-        at = w_alc_curves(centres, s_on, s_alc, episode.k_max_m)
-        lines += ["", "## w_ALC at the bin centres", "", "| rule | " + " | ".join(f"K={c:g} m" for c in centres) + " |",
-                  "|---|" + "---|" * len(centres)]
-        lines += [f"| {rule} | " + " | ".join(f"{v:.3f}" for v in w) + " |" for rule, w in at.items()]
-        record["w_alc"] = {"k_m": centres.tolist(), **{rule: w.tolist() for rule, w in at.items()}}
-        try:
-            _w_alc_figure(out / "w_alc.png", s_on, s_alc, episode.k_max_m)
-            figures.append("w_alc.png")
-        except ImportError:
-            pass
+        _w_alc_figure(out / "w_alc.png", resolved, episode.k_max_m)
+        figures.append("w_alc.png")
+        shown = [p for p in ("on", "alc", "alcon") if p in planners]
+        if "alcon" in shown:
+            k = np.linspace(bins[0][0], bins[-1][1], 121)
+            alcon_vs_k(out / "alcon_vs_k.png", {p: table[p] for p in shown}, bins, k, np.asarray(resolved.w_alc(k), dtype=float),
+                       default_rule_label(resolved))
+            figures.append("alcon_vs_k.png")
+    except ImportError:
+        pass
     lines += [""] + [f"![{f}]({f})" for f in figures] + [""]
     report = out / "report.md"
     atomic_write_text(report, "\n".join(lines))
@@ -161,3 +203,136 @@ def prior_failure(config: BenchmarkConfig, rates: Sequence[float] = FAILURE_RATE
     report = out / "report.md"
     atomic_write_text(report, "\n".join(lines) + "\n")
     return report
+
+
+@dataclass(frozen=True)
+class CalibrationConfig:
+    """One ``alcon calibrate`` run: calibration episodes that no benchmark uses (SPEC §11) [ours]."""
+
+    episodes: int = 400
+    """Episodes to play; each gives the decisions of one driver run (about 3 minutes on 2 idle cores)."""
+    homes: int = 32
+    """Procedural homes the episodes are drawn from."""
+    first_home: int = 1_000_000
+    """Seed of the first home, far above the benchmark's default homes (0–15); never a shared map."""
+    seed: int = 1_000_000
+    """Seed of the episode draws (the stream ``[seed, episode]``, as in a benchmark)."""
+    episode: EpisodeConfig = field(default_factory=EpisodeConfig)
+    """Episode protocol; its K range sets the K bins."""
+    driver: str = "alcon:linear"
+    """The planner that drives [ours]: ``alcon`` under the rule the calibrated one falls back to, so a
+    calibration never depends on an earlier one. Its p_ON and p_ALC are the ``alcon`` planner's."""
+    backend: str = "process"
+    """``serial`` or ``process``."""
+    workers: int = 2
+    """Worker processes of the ``process`` backend."""
+    progress: bool = True
+    """Show a tqdm progress bar."""
+
+
+SAMPLE_COLUMNS = ("k_m", "explored_m2", "on_dx_m", "on_dy_m", "alc_dx_m", "alc_dy_m")
+"""One calibration sample per decision: its episode's K, the explored area, p_ON − PVP and p_ALC − PVP
+(NaN without the point)."""
+
+
+def _error_xy(point: tuple[float, float] | None, pvps_xy: NDArray[np.float64]) -> tuple[float, float]:
+    """``point`` minus the nearest true PVP (m), or NaN without a point."""
+    if point is None:
+        return math.nan, math.nan
+    d = np.asarray(point, dtype=float) - pvps_xy
+    k = int(np.argmin((d * d).sum(axis=1)))
+    return float(d[k, 0]), float(d[k, 1])
+
+
+def calibration_job(run: RunConfig, episode: int, driver: str) -> tuple[int, NDArray[np.float64]]:
+    """Play episode ``episode`` with ``driver``; its :data:`SAMPLE_COLUMNS` rows, one per decision after
+    phase 1 that proposed p_ON or p_ALC (an approach to a detected object proposes neither)."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        spec = episode_spec(run, episode)
+    if spec is None:
+        return episode, np.zeros((0, len(SAMPLE_COLUMNS)))
+    pvps = np.array([t.pvp_xy for t in spec.targets], dtype=float)
+    k_m = min(t.k_m for t in spec.targets)  # the K that alcon's weight reads
+    samples: list[list[float]] = []
+
+    def trace(step: Step) -> None:
+        if step.choice is None or step.decision.obs.decision < run.episode.rf_decisions:
+            return
+        points = step.choice.points_xy
+        if "p_ON" not in points and "p_ALC" not in points:
+            return
+        explored_m2 = float(np.count_nonzero(step.decision.cells != UNKNOWN)) * step.decision.resolution_m**2
+        samples.append([k_m, explored_m2, *_error_xy(points.get("p_ON"), pvps), *_error_xy(points.get("p_ALC"), pvps)])
+
+    run_episode(run, spec, driver, trace)
+    return episode, np.array(samples, dtype=float).reshape(-1, len(SAMPLE_COLUMNS))
+
+
+def calibration_samples(config: CalibrationConfig) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
+    """Every episode's samples in episode order: ``(episode index per row, rows)``."""
+    run = RunConfig(tuple(procedural_names(config.homes, config.first_home)), config.seed, config.episode)
+    found: dict[int, NDArray[np.float64]] = {}
+    with tqdm(total=config.episodes, desc="calibration", unit="ep", disable=not config.progress) as bar:
+        if config.backend == "serial":
+            for e in range(config.episodes):
+                found[e] = calibration_job(run, e, config.driver)[1]
+                bar.update(1)
+        elif config.backend == "process":
+            with ProcessPoolExecutor(max_workers=config.workers, mp_context=multiprocessing.get_context("spawn")) as pool:
+                futures = [pool.submit(calibration_job, run, e, config.driver) for e in range(config.episodes)]
+                try:
+                    for fut in as_completed(futures):
+                        e, rows = fut.result()
+                        found[e] = rows
+                        bar.update(1)
+                except BaseException:
+                    pool.shutdown(wait=True, cancel_futures=True)
+                    raise
+        else:
+            raise AlconError(f"unknown backend '{config.backend}'; choose serial or process")
+    order = sorted(found)
+    episodes = np.concatenate([np.full(len(found[e]), e, dtype=np.int64) for e in order]) if order else np.zeros(0, np.int64)
+    rows = np.concatenate([found[e] for e in order]) if order else np.zeros((0, len(SAMPLE_COLUMNS)))
+    return episodes, rows
+
+
+def calibrate(config: CalibrationConfig, out: Path) -> dict[str, Any]:
+    """Measure σ_ON and σ_ALC(K) (:mod:`alcon.learning.calibration`) and write the file to ``out``;
+    returns its content."""
+    import alcon
+    from alcon.learning.weights import read_sidecar
+
+    if config.first_home < DEFAULT_BENCHMARK_HOMES:
+        raise AlconError(f"calibration homes must not be the benchmark's procedural homes 0–{DEFAULT_BENCHMARK_HOMES - 1} "
+                         f"(--first-home {config.first_home})")
+    if config.episodes < 1 or config.homes < 1 or config.workers < 1:
+        raise AlconError("--episodes, --homes and --workers must be >= 1")
+    out = Path(out)
+    if out.suffix != ".json":
+        raise AlconError("calibration file must end in .json", source=out)
+    ensure_writable_dir(out.parent)
+    t0 = time.perf_counter()
+    episodes, rows = calibration_samples(config)
+    runtime_s = time.perf_counter() - t0
+    ep = config.episode
+    table = calibration_table(rows[:, 0], rows[:, 2:4], rows[:, 4:6], episodes, rows[:, 1], k_bins_m(ep.k_min_m, ep.k_max_m))
+    provenance = {
+        "alcon_version": alcon.__version__,
+        "created_utc": _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ"),
+        "driver": config.driver,
+        "workspaces": {"first": f"procedural:{config.first_home}", "count": config.homes},
+        "seed": config.seed,
+        "episodes": config.episodes,
+        "episodes_with_decisions": int(len(np.unique(episodes))),
+        "k_range_m": [ep.k_min_m, ep.k_max_m],
+        "rf_decisions": ep.rf_decisions,
+        "budget": ep.budget,
+        "models": {kind: {"sha256": read_sidecar(kind)["sha256"]} for kind in ("on", "alc")},
+        "runtime_s": round(runtime_s, 1),
+        "backend": config.backend,
+        "workers": config.workers,
+    }
+    doc = calibration_document(table, provenance)
+    write_calibration(out, doc)
+    return doc

@@ -1,14 +1,19 @@
-"""Planners that use geometry alone: ``rf``, ``nf`` and ``oracle`` (SPEC §7)."""
+"""Planners that use geometry alone: ``rf``, ``nf``, ``oracle`` and ``oracle-map`` (SPEC §7)."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import NDArray
 
+from alcon.errors import AlconError
 from alcon.planners.base import NOTHING, Choice, Planner
 from alcon.planning.decision import Decision, Subgoal
 from alcon.sim.episodes import EpisodeSpec
+from alcon.sim.observation import Observation
+from alcon.world.geodesic import GeodesicField, GridGraph
+from alcon.world.grid import OCCUPIED, UNKNOWN, Grid
 
 
 class RandomFrontier(Planner):
@@ -51,6 +56,17 @@ class NearestFrontier(Planner):
         return Choice(Subgoal.at(frontiers[int(np.argmin(cost))].goal))
 
 
+def facing_points(truth: EpisodeSpec) -> list[tuple[float, float]]:
+    """Per candidate, the point of the landmark's box nearest its PVP: a 40 degree view from the PVP
+    centred there sees the landmark."""
+    out = []
+    for t in truth.targets:
+        (cx, cy), (sx, sy) = t.target_xy, t.target_size_xy
+        px, py = t.pvp_xy
+        out.append((min(max(px, cx - sx / 2), cx + sx / 2), min(max(py, cy - sy / 2), cy + sy / 2)))
+    return out
+
+
 class Oracle(Planner):
     """[ours] Told the true PVP (K = 0): goes there once reachable, else explores toward it.
 
@@ -62,12 +78,7 @@ class Oracle(Planner):
 
     def __init__(self, truth: EpisodeSpec):
         self._pvps = np.array([t.pvp_cell for t in truth.targets], dtype=np.int64)
-        # Face the point of the landmark's box nearest the PVP: a 40 degree view centred there sees it.
-        self._target_xy = []
-        for t in truth.targets:
-            (cx, cy), (sx, sy) = t.target_xy, t.target_size_xy
-            px, py = t.pvp_xy
-            self._target_xy.append((min(max(px, cx - sx / 2), cx + sx / 2), min(max(py, cy - sy / 2), cy + sy / 2)))
+        self._target_xy = facing_points(truth)
 
     def choose(self, decision: Decision) -> Choice:
         dist = decision.distance_m(self._pvps)
@@ -83,3 +94,88 @@ class Oracle(Planner):
             straight = np.sqrt(((self._pvps - f.goal) ** 2).sum(axis=1)).min() * res
             cost.append(f.distance_m + straight)
         return Choice(Subgoal.at(frontiers[int(np.argmin(cost))].goal))
+
+
+@dataclass(frozen=True)
+class OracleMapConfig:
+    """The ``oracle-map`` headroom reference."""
+
+    look_ahead_m: float = 1.0
+    """On reaching a waypoint, face the true path this far beyond it [ours]."""
+    limit_m: float = 250.0
+    """Radius of the true geodesic field around the PVPs (m): the farthest start plus the path budget, with margin."""
+
+
+class OracleMap(Planner):
+    """[ours] The headroom reference: told the true map and the true PVP(s), it drives the true
+    shortest path to the nearest PVP (after phase 1, like every planner).
+
+    Its waypoints are cells of the true shortest path (on the true traversable grid, to the PVP
+    nearest by geodesic distance), chosen so that the stepper's Dijkstra on the internal map drives
+    that path: at each decision the subgoal is the farthest cell of the true path that the internal
+    map reaches by a way just as short (the internal map drives only through cells it has seen, so
+    the path's unseen part waits for later decisions). The stepper's way there is checked to be
+    truly traversable, else the subgoal is cut before the first cell that is not. On reaching a
+    waypoint the robot faces the path ahead; at the PVP it faces the landmark. Detected objects
+    are no detour: it knows the truth. The truth is given when it is built: the episode, the true
+    map and its traversable graph.
+    """
+
+    name = "oracle-map"
+    goes_to_detected_targets = False
+
+    def __init__(self, truth: EpisodeSpec, world: Grid, graph: GridGraph, config: OracleMapConfig = OracleMapConfig()):
+        """``world`` is the true map and ``graph`` the graph of its traversable cells (the scene's)."""
+        self._pvps = np.array([t.pvp_cell for t in truth.targets], dtype=np.int64)
+        self._target_xy = facing_points(truth)
+        self._world = world
+        self._graph = graph
+        self.config = config
+        self._field: GeodesicField | None = None
+
+    def reset(self, obs: Observation, rng: np.random.Generator) -> None:
+        super().reset(obs, rng)
+        check_truth_matches(self._world, obs)
+        self._field = self._graph.field(self._pvps, limit_m=self.config.limit_m)
+
+    def choose(self, decision: Decision) -> Choice:
+        assert self._field is not None, "reset() first"
+        robot = decision.obs.cell
+        path = self._field.path_from_source(robot)[::-1]  # robot ... nearest PVP
+        if len(path) == 0:
+            return NOTHING
+        pvp = (int(path[-1, 0]), int(path[-1, 1]))
+        look = self._target_xy[int(np.flatnonzero((self._pvps == pvp).all(axis=1))[0])]
+        if len(path) == 1:
+            return Choice(Subgoal(pvp, look), "approach target")
+        along_m = self._field.distance_m[robot] - self._field.distance_m[path[:, 0], path[:, 1]]
+        same = np.isclose(decision.distance_m(path), along_m, rtol=0.0, atol=1e-6)
+        k = max(int(np.flatnonzero(same).max()), 1) if same.any() else 1
+        route = decision.path_to(path[k])
+        bad = np.flatnonzero(~self._graph.mask[route[:, 0], route[:, 1]]) if len(route) else np.zeros(0, np.int64)
+        if len(bad):  # the internal map's way there is not the true one: stop before it leaves the truth
+            cut = route[bad[0] - 1] if bad[0] > 1 else path[1]
+            return Choice(Subgoal.at(cut, self._ahead(path, k)), "approach target")
+        if k == len(path) - 1:
+            return Choice(Subgoal(pvp, look), "approach target")
+        return Choice(Subgoal.at(path[k], self._ahead(path, k)), "approach target")
+
+    def _ahead(self, path: NDArray[np.int64], k: int) -> tuple[float, float]:
+        """The point of the true path ``look_ahead_m`` beyond ``path[k]`` (or its end)."""
+        j = min(len(path) - 1, k + max(1, int(round(self.config.look_ahead_m / self._world.resolution_m))))
+        x, y = self._world.cell_to_world(path[j])
+        return float(x), float(y)
+
+
+def check_truth_matches(world: Grid, obs: Observation) -> None:
+    """Refuse a true map that disagrees with what the robot has seen (every view writes the true
+    cells, unknown ones as occupied): e.g. a map furnished with another seed than the run's."""
+    rows, cols = obs.window
+    seen = obs.internal.cells[rows, cols]
+    known = seen != UNKNOWN
+    if world.shape == obs.internal.shape:
+        truth = world.cells[rows, cols]
+        if np.array_equal(seen[known], np.where(truth == UNKNOWN, OCCUPIED, truth)[known]):
+            return
+    raise AlconError("oracle-map: its true map disagrees with what the robot sees (is the run's furnish seed the one "
+                     "the planner was built with?)")

@@ -8,7 +8,7 @@ every prior disk, so that the crop of SPEC §9 sees both the mapped region and t
   else p = p_M.
 * ``alc``: f_ALC on one 255 disk of radius 2 m per predicted PVP.
 * ``alcon``: p = w_ALC(K)·p_ALC + (1 − w_ALC)·p_ON; an output outside the map is invalid and the
-  other is used.
+  other is used. w_ALC(K) is the calibrated inverse-variance rule by default (SPEC §11).
 
 The chosen point snaps to the nearest reachable frontier cell (Euclidean), as in the paper.
 """
@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from alcon.learning.fusion import FusionConfig, fuse
+from alcon.learning.fusion import FusionConfig, fuse, resolve_fusion
 from alcon.learning.weights import SubgoalRegressor
 from alcon.planners.base import NOTHING, Choice, Planner
 from alcon.planners.tfp import TrainingFreePlanner
@@ -199,21 +199,28 @@ class LearnedAlc(Planner):
 
 
 class Alcon(Planner):
-    """``alcon``: the K-weighted fusion of ``on`` and ``alc`` (paper §Integrating, SPEC §11)."""
+    """``alcon``: the K-weighted fusion of ``on`` and ``alc`` (paper §Integrating, SPEC §11).
+
+    The w_ALC rule is resolved when the planner is built (:func:`~alcon.learning.fusion.resolve_fusion`):
+    the default inverse-variance rule reads the shipped calibration, and without a usable one the
+    planner runs ``linear`` (``self.fusion.rule`` says which). w_ALC is fixed per episode from the
+    smallest candidate K.
+    """
 
     def __init__(self, on: LearnedOn | None = None, alc: LearnedAlc | None = None, fusion: FusionConfig = FusionConfig(),
                  name: str = "alcon"):
         self.on = on if on is not None else LearnedOn()
         self.alc = alc if alc is not None else LearnedAlc()
-        self.fusion = fusion
+        self.resolved = resolve_fusion(fusion)
+        """The rule that runs, its calibration and whether it is a fallback."""
+        self.fusion = self.resolved.config
         self.name = name
 
     def reset(self, obs: Observation, rng: np.random.Generator) -> None:
         super().reset(obs, rng)
         self.on.reset(obs, rng)
         self.alc.reset(obs, rng)
-        k_m = min(obs.prior.k_m)
-        self.w_alc = float(self.fusion.w_alc(k_m, self.on.model.sigma_m, self.alc.model.sigma_m))
+        self.w_alc = float(self.resolved.w_alc(min(obs.prior.k_m)))
 
     def score_map(self, obs: Observation) -> NDArray[np.uint8]:
         return self.on.score_map(obs)

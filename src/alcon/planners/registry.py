@@ -1,62 +1,90 @@
 """Planner names and their factories: the one place that knows every planner (SPEC §7).
 
 :data:`PLANNERS` maps each name to a factory; a variant is the same factory with keywords bound,
-e.g. ``alcon:linear`` is ``alcon`` with ``rule="linear"``. Every factory takes the episode's
-truth (which only the oracle reads) and its protocol (whose K range sets the fusion's K_max).
-The semantic and learned planners are imported only when built, so the geometric ones run
-without the ``[semantic]`` and ``[learn]`` extras.
+e.g. ``alcon:linear`` is ``alcon`` with ``rule="linear"``; ``alcon`` itself is the calibrated
+inverse-variance rule (``alcon:inverse-variance``, falling back to ``linear`` without a usable
+calibration). Every factory takes the episode's truth (which only the oracles read), its protocol
+(whose K range sets the fusion's K_max) and the run's furnish seed (with which ``oracle-map`` opens
+the true map of a real workspace). The semantic and learned planners are imported only when
+built, so the geometric ones run without the ``[semantic]`` and ``[learn]`` extras.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
-from functools import partial
+from functools import lru_cache, partial
 from typing import Protocol
 
 from alcon.errors import AlconError
 from alcon.learning.fusion import RULES
 from alcon.planners.base import Planner
-from alcon.planners.geometric import NearestFrontier, Oracle, RandomFrontier
+from alcon.planners.geometric import NearestFrontier, Oracle, OracleMap, OracleMapConfig, RandomFrontier
 from alcon.sim.episodes import EpisodeConfig, EpisodeSpec
+from alcon.world.geodesic import GridGraph
+from alcon.world.grid import Grid
+
+DEFAULT_FURNISH_SEED: int | None = 0
+"""The furnish seed of a benchmark run unless told otherwise (``RunConfig.furnish_seed``)."""
+TRUE_GRAPHS_CACHED: int = 4
+"""True traversable graphs kept per process for ``oracle-map`` (a building floor's is tens of MB)."""
 
 
 class PlannerFactory(Protocol):
-    def __call__(self, *, truth: EpisodeSpec | None, episode: EpisodeConfig) -> Planner: ...
+    def __call__(self, *, truth: EpisodeSpec | None, episode: EpisodeConfig, furnish_seed: int | None) -> Planner: ...
 
 
-def _rf(*, truth: EpisodeSpec | None, episode: EpisodeConfig) -> Planner:
+def _rf(*, truth: EpisodeSpec | None, episode: EpisodeConfig, furnish_seed: int | None) -> Planner:
     return RandomFrontier()
 
 
-def _nf(*, truth: EpisodeSpec | None, episode: EpisodeConfig) -> Planner:
+def _nf(*, truth: EpisodeSpec | None, episode: EpisodeConfig, furnish_seed: int | None) -> Planner:
     return NearestFrontier()
 
 
-def _oracle(*, truth: EpisodeSpec | None, episode: EpisodeConfig) -> Planner:
+def _oracle(*, truth: EpisodeSpec | None, episode: EpisodeConfig, furnish_seed: int | None) -> Planner:
     if truth is None:
         raise AlconError("the oracle planner needs the episode's truth")
     return Oracle(truth)
 
 
-def _tfp(*, truth: EpisodeSpec | None, episode: EpisodeConfig) -> Planner:
+@lru_cache(maxsize=TRUE_GRAPHS_CACHED)
+def true_graph(workspace: str, furnish_seed: int | None) -> tuple[Grid, GridGraph]:
+    """The true map of a workspace and the graph of its traversable cells, as the simulator's
+    scene has them (opened as the run opens it: :func:`~alcon.world.catalog.open_workspace`)."""
+    from alcon.sim.scene import Scene
+    from alcon.world.catalog import open_workspace
+
+    scene = Scene(open_workspace(workspace, furnish_seed))
+    return scene.grid, scene.graph
+
+
+def _oracle_map(*, truth: EpisodeSpec | None, episode: EpisodeConfig, furnish_seed: int | None) -> Planner:
+    if truth is None:
+        raise AlconError("the oracle-map planner needs the episode's truth")
+    world, graph = true_graph(truth.workspace, furnish_seed)
+    limit_m = episode.max_start_distance_m + episode.max_path_m + 10.0
+    return OracleMap(truth, world, graph, OracleMapConfig(limit_m=limit_m))
+
+
+def _tfp(*, truth: EpisodeSpec | None, episode: EpisodeConfig, furnish_seed: int | None) -> Planner:
     from alcon.planners.tfp import TrainingFreePlanner
 
     return TrainingFreePlanner()
 
 
-def _on(*, truth: EpisodeSpec | None, episode: EpisodeConfig) -> Planner:
+def _on(*, truth: EpisodeSpec | None, episode: EpisodeConfig, furnish_seed: int | None) -> Planner:
     from alcon.planners.learned import LearnedOn
 
     return LearnedOn()
 
 
-def _alc(*, truth: EpisodeSpec | None, episode: EpisodeConfig) -> Planner:
+def _alc(*, truth: EpisodeSpec | None, episode: EpisodeConfig, furnish_seed: int | None) -> Planner:
     from alcon.planners.learned import LearnedAlc
 
     return LearnedAlc()
 
 
-def _alcon(*, truth: EpisodeSpec | None, episode: EpisodeConfig, rule: str | None = None) -> Planner:
+def _alcon(*, truth: EpisodeSpec | None, episode: EpisodeConfig, furnish_seed: int | None, rule: str | None = None) -> Planner:
     from alcon.learning.fusion import FusionConfig
     from alcon.planners.learned import Alcon
 
@@ -65,7 +93,7 @@ def _alcon(*, truth: EpisodeSpec | None, episode: EpisodeConfig, rule: str | Non
     return Alcon(fusion=FusionConfig(rule=rule, k_max_m=episode.k_max_m), name=f"alcon:{rule}")  # type: ignore[arg-type]
 
 
-def _alcon_plus(*, truth: EpisodeSpec | None, episode: EpisodeConfig) -> Planner:
+def _alcon_plus(*, truth: EpisodeSpec | None, episode: EpisodeConfig, furnish_seed: int | None) -> Planner:
     from alcon.planners.belief import BeliefPlanner
     from alcon.planners.learned import LearnedOn
 
@@ -73,11 +101,14 @@ def _alcon_plus(*, truth: EpisodeSpec | None, episode: EpisodeConfig) -> Planner
     return BeliefPlanner(fallback=on, score_fn=on.tfp.scores)
 
 
-PLANNER_NAMES: tuple[str, ...] = ("rf", "nf", "tfp", "on", "alc", "alcon", "alcon+", "oracle")
+PLANNER_NAMES: tuple[str, ...] = ("rf", "nf", "tfp", "on", "alc", "alcon", "alcon+", "oracle", "oracle-map")
 """Every planner, in report order."""
 
 RULE_VARIANTS: tuple[str, ...] = tuple(f"alcon:{rule}" for rule in RULES)
 """``alcon`` with an explicit w_ALC rule, e.g. ``alcon:linear`` (the K sweep compares them)."""
+
+CALIBRATED: tuple[str, ...] = ("alcon", "alcon:inverse-variance")
+"""The planners whose w_ALC rule reads the shipped calibration."""
 
 PLANNERS: dict[str, PlannerFactory] = {
     "rf": _rf,
@@ -88,6 +119,7 @@ PLANNERS: dict[str, PlannerFactory] = {
     "alcon": _alcon,
     "alcon+": _alcon_plus,
     "oracle": _oracle,
+    "oracle-map": _oracle_map,
     **{f"alcon:{rule}": partial(_alcon, rule=rule) for rule in RULES},
 }
 """Name -> factory, for every planner and variant."""
@@ -100,12 +132,19 @@ def _unknown(name: str) -> AlconError:
     return AlconError(f"unknown planner '{name}'; choose from {', '.join(PLANNER_NAMES + RULE_VARIANTS)}")
 
 
-def make_planner(name: str, *, truth: EpisodeSpec | None = None, episode: EpisodeConfig | None = None) -> Planner:
-    """A fresh planner for ``name``; unknown names are refused with the list of known ones."""
+def make_planner(
+    name: str, *, truth: EpisodeSpec | None = None, episode: EpisodeConfig | None = None,
+    furnish_seed: int | None = DEFAULT_FURNISH_SEED,
+) -> Planner:
+    """A fresh planner for ``name``; unknown names are refused with the list of known ones.
+
+    ``furnish_seed`` must be the run's (``oracle-map`` opens the true map with it; it refuses a map
+    that disagrees with what the robot sees).
+    """
     factory = PLANNERS.get(name)
     if factory is None:
         raise _unknown(name)
-    return factory(truth=truth, episode=episode if episode is not None else EpisodeConfig())
+    return factory(truth=truth, episode=episode if episode is not None else EpisodeConfig(), furnish_seed=furnish_seed)
 
 
 def parse_planners(text: str) -> tuple[str, ...]:
