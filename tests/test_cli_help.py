@@ -19,7 +19,8 @@ def _commands(parser: argparse.ArgumentParser, prefix: tuple[str, ...] = ()):
 
 
 COMMANDS = list(_commands(build_parser()))
-EXPECTED = {(), ("benchmark",), ("train",), ("render",), ("maps",), ("maps", "show"), ("maps", "convert"), ("maps", "prior")}
+EXPECTED = {(), ("benchmark",), ("calibrate",), ("train",), ("render",), ("maps",), ("maps", "show"), ("maps", "convert"),
+            ("maps", "prior"), ("ros",), ("ros-sim",)}
 
 
 def test_every_expected_command_exists():

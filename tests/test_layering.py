@@ -24,6 +24,7 @@ STAGES: tuple[tuple[str, ...], ...] = (
     ("eval",),
     ("viz",),
     ("envs",),
+    ("ros",),
     ("cli", "__main__"),
 )
 """Stages in data-flow order; a module may import from its own stage and earlier ones."""

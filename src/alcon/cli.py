@@ -76,10 +76,17 @@ def _benchmark_config(args: argparse.Namespace):  # -> alcon.eval.benchmark.Benc
 
 def _benchmark(args: argparse.Namespace) -> int:
     from alcon.eval.benchmark import run_benchmark
-    from alcon.eval.report import results_table
+    from alcon.eval.report import calibration_line, paired_table, results_table, set_blocks
 
     summary = run_benchmark(_benchmark_config(args))
-    print(results_table(summary))
+    sets = set_blocks(summary, level="###")
+    print(("## All sets pooled\n\n" if sets else "") + results_table(summary))
+    print("\nPaired differences (same episodes):\n\n" + paired_table(summary) + "\n")
+    if sets:
+        print("\n".join(sets))
+    cal = calibration_line(summary)
+    if cal is not None:
+        print(cal.replace("**", ""))
     b = summary["budget"]
     print(f"budget: {b['decisions']} decisions or {b['path_m']} m per episode; results in {args.out}/")
     return 0
@@ -91,9 +98,11 @@ def _add_study(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("study", help="the SPL-vs-K sweep and the prior-failure study, with reports and figures",
                        description="Run a study: several benchmarks or a binned analysis, written as report.md plus PNG figures.")
     studies = p.add_subparsers(dest="study", metavar="STUDY", required=True)
-    every = ",".join(n for n in PLANNER_NAMES if n != "alcon") + "," + ",".join(RULE_VARIANTS)
+    # alcon is alcon:inverse-variance (the calibrated rule), so that variant is not run twice
+    every = ",".join(PLANNER_NAMES) + "," + ",".join(v for v in RULE_VARIANTS if v != "alcon:inverse-variance")
     k = studies.add_parser("k-sweep", help="SPL per K bin for every planner and every w_ALC rule",
-                           description="SPL against K (bins at 1, 2, 4 ... m inside the K range) with CI bands, and w_ALC(K) per rule.")
+                           description="SPL against K (bins at 1, 2, 4 ... m inside the K range) with CI bands, and w_ALC(K) "
+                                       "per rule; default ALCON's curve and w_ALC(K) beside ALC's and ON's.")
     _run_options(k, every, "alcon-k-sweep")
     k.set_defaults(func=_study_k)
     f = studies.add_parser("prior-failure", help="SPL against the catastrophic prior-failure rate",
@@ -120,6 +129,64 @@ def _study_failure(args: argparse.Namespace) -> int:
     if not rates or any(not 0.0 <= r <= 1.0 for r in rates):
         raise AlconError(f"--rates must be failure rates in [0, 1], got '{args.rates}'")
     print(f"report: {prior_failure(_benchmark_config(args), rates)}")
+    return 0
+
+
+def _add_calibrate(sub: argparse._SubParsersAction) -> None:
+    from alcon.eval.study import CalibrationConfig
+
+    d = CalibrationConfig()
+    p = sub.add_parser("calibrate", help="measure sigma_ON and sigma_ALC(K), the errors behind ALCON's w_ALC, on calibration episodes",
+                       description="Play calibration episodes (procedural homes no benchmark uses) with alcon:linear and measure, per "
+                                   "decision after phase 1, how far p_ON and p_ALC lie from the true PVP, per axis and K bin. Writes "
+                                   "the calibration file (table, provenance, sha256) that the default alcon rule reads.")
+    p.add_argument("--episodes", type=int, default=d.episodes, help=f"calibration episodes (default {d.episodes})")
+    p.add_argument("--homes", type=int, default=d.homes, help=f"procedural homes to draw them from (default {d.homes})")
+    p.add_argument("--first-home", type=int, default=d.first_home, metavar="SEED",
+                   help=f"seed of the first home, at least {DEFAULT_PROCEDURAL_HOMES} (default {d.first_home})")
+    p.add_argument("--seed", type=int, default=d.seed, help=f"seed of the episode draws (default {d.seed})")
+    p.add_argument("--k-min", type=float, default=0.5, metavar="M", help="lower bound of the prior uncertainty K (m)")
+    p.add_argument("--k-max", type=float, default=6.0, metavar="M", help="upper bound of the prior uncertainty K (m)")
+    p.add_argument("--backend", choices=("serial", "process"), default=d.backend, help="how episodes are run")
+    p.add_argument("--workers", type=int, default=d.workers, metavar="W", help="worker processes for the process backend")
+    p.add_argument("--out", type=Path, default=Path("calibration.json"), metavar="FILE",
+                   help="output file (default ./calibration.json; the shipped one is src/alcon/learning/weights/calibration.json)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=_calibrate)
+
+
+def _calibrate(args: argparse.Namespace) -> int:
+    from alcon.eval.study import CalibrationConfig, calibrate
+    from alcon.learning.calibration import load_calibration
+    from alcon.learning.fusion import w_alc_calibrated
+    from alcon.sim.episodes import EpisodeConfig
+
+    config = CalibrationConfig(
+        episodes=args.episodes, homes=args.homes, first_home=args.first_home, seed=args.seed,
+        episode=EpisodeConfig(k_min_m=args.k_min, k_max_m=args.k_max), backend=args.backend, workers=args.workers,
+        progress=not args.quiet,
+    )
+    doc = calibrate(config, args.out)
+    table, prov = doc["table"], doc["provenance"]
+    print(f"sigma_ON = {table['sigma_on_m']:.3f} m per axis (n = {table['n_on']} decisions); "
+          f"{table['decisions']} decisions of {table['episodes']} episodes in {prov['runtime_s']} s")
+    print("| K bin (m) | n | episodes | mean K (m) | sigma_ALC (m) | sqrt(mean K²/4) (m) | excess (m²) | w_ALC(mean K) |")
+    print("|---|---|---|---|---|---|---|---|")
+    try:
+        cal = load_calibration(args.out, check_models=False)
+        problem = None
+    except AlconError as err:
+        cal, problem = None, err.problem
+    for b in table["bins"]:
+        if b["k_mean_m"] is None:
+            print(f"| {b['lo_m']:g}–{b['hi_m']:g} | 0 | 0 | – | – | – | – | – |")
+            continue
+        w = "–" if cal is None else f"{w_alc_calibrated(b['k_mean_m'], cal):.3f}"
+        print(f"| {b['lo_m']:g}–{b['hi_m']:g} | {b['n']} | {b['episodes']} | {b['k_mean_m']:.2f} | {b['sigma_alc_m']:.3f} | "
+              f"{b['prior_var_m2'] ** 0.5:.3f} | {b['excess_var_m2']:+.3f} | {w} |")
+    print(f"wrote {args.out} (sha256 {doc['sha256']})")
+    if problem is not None:
+        print(f"note: alcon cannot use it ({problem}); run more --episodes")
     return 0
 
 
@@ -222,6 +289,8 @@ def _add_maps(sub: argparse._SubParsersAction) -> None:
     show.add_argument("path", metavar="PATH", help="map YAML file, procedural:<seed>, or a .png/.pgm/.bmp image")
     show.add_argument("--resolution", type=float, default=None, metavar="R", help="metres per cell (image input only)")
     show.add_argument("--furnished", action="store_true", help="show a real map with the benchmark's furniture added")
+    show.add_argument("--planning-resolution", type=float, default=0.1, metavar="R",
+                      help="cell size of the planning grid the map is resampled to (default 0.1 m)")
     show.add_argument("--json", action="store_true", help="print JSON instead of text")
     show.set_defaults(func=_maps_show)
 
@@ -253,7 +322,7 @@ def _maps_show(args: argparse.Namespace) -> int:
 
     from alcon.world.map_tools import format_info, map_info
 
-    info = map_info(args.path, args.resolution, 0 if args.furnished else None)
+    info = map_info(args.path, args.resolution, 0 if args.furnished else None, args.planning_resolution)
     print(json.dumps(info, indent=1) if args.json else format_info(info))
     return 0
 
@@ -301,9 +370,13 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     _add_benchmark(sub)
     _add_study(sub)
+    _add_calibrate(sub)
     _add_train(sub)
     _add_render(sub)
     _add_maps(sub)
+    from alcon.ros.cli import add_ros_commands  # rospy itself is imported only when a ROS command runs
+
+    add_ros_commands(sub)
     return parser
 
 

@@ -1,0 +1,137 @@
+"""The ``alcon ros`` and ``alcon ros-sim`` commands (SPEC §14).
+
+``add_ros_commands(subparsers)`` adds both to the ``alcon`` command line; ``rospy`` is imported
+only when one of them runs. ``python -m alcon.ros.cli`` runs them on their own.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+from alcon.errors import AlconError
+
+ROS_MISSING = (
+    "this command needs ROS 1's rospy and message packages: on Debian or Ubuntu, "
+    "`sudo apt-get install ros-core python3-rospy python3-nav-msgs python3-geometry-msgs python3-visualization-msgs`, "
+    "and, in a virtual environment, a .pth file holding /usr/lib/python3/dist-packages"
+)
+_REMAP_HELP = "ROS arguments: private parameters and remappings, e.g. _planner:=nf _seed:=7 __ns:=/robot1"
+
+
+def _need_rospy() -> None:
+    try:
+        import rospy  # noqa: F401
+        from geometry_msgs.msg import PoseStamped  # noqa: F401
+        from nav_msgs.msg import OccupancyGrid  # noqa: F401
+        from visualization_msgs.msg import MarkerArray  # noqa: F401
+    except ImportError:
+        raise AlconError(ROS_MISSING) from None
+
+
+def _remaps(values: Sequence[str]) -> list[str]:
+    bad = [v for v in values if ":=" not in v]
+    if bad:
+        raise AlconError(f"unexpected argument '{bad[0]}' (ROS arguments look like NAME:=VALUE)")
+    return list(values)
+
+
+def add_ros_commands(sub: argparse._SubParsersAction) -> None:
+    """Add ``ros`` and ``ros-sim`` to the subcommands."""
+    p = sub.add_parser(
+        "ros", help="run the waypoint planner as a ROS 1 node (topics: /map, /alcon/* in; /move_base_simple/goal out)",
+        description="Run the waypoint planner as the ROS 1 node 'alcon': it subscribes to the prior map (/map), the "
+                    "internal map, pose, detections and task (/alcon/...), and publishes goals on /move_base_simple/goal, "
+                    "the look-at point on /alcon/look_at and each step's reason on /alcon/status. Private parameters "
+                    "(_name:=value) set the planner, seed, warm-up decisions, timing and topic names.")
+    p.add_argument("ros_args", nargs="*", metavar="NAME:=VALUE", help=_REMAP_HELP)
+    p.set_defaults(func=_ros)
+
+    s = sub.add_parser(
+        "ros-sim", help="play one benchmark episode as the robot side over ROS and write its row",
+        description="Play episode I of a benchmark run (--seed) on one workspace as the robot over ROS, against a running "
+                    "`alcon ros` node: publish the prior map, the task, every view pose, the detections and the internal "
+                    "map, drive to each goal with the benchmark's execution, and write the episode's row "
+                    "(the fields of an episodes.sqlite row) as JSON.")
+    s.add_argument("--workspace", required=True, metavar="PATH", help="a map YAML file, or procedural:<seed>")
+    s.add_argument("--seed", type=int, default=0, help="benchmark seed: the episode is drawn from the stream [seed, episode]")
+    s.add_argument("--episode", type=int, default=0, metavar="I", help="episode index within the run (default 0)")
+    s.add_argument("--planner", default=None, metavar="NAME",
+                   help="the planner the node runs for this episode (default: the node's own ~planner)")
+    s.add_argument("--out", required=True, type=Path, metavar="ROW.json", help="where to write the episode's row (JSON)")
+    s.add_argument("--no-furnish", action="store_true", help="do not add furniture to real maps")
+    s.add_argument("ros_args", nargs="*", metavar="NAME:=VALUE", help=_REMAP_HELP)
+    s.set_defaults(func=_ros_sim)
+
+
+def _ros(args: argparse.Namespace) -> int:
+    remaps = _remaps(args.ros_args)
+    _need_rospy()
+    from alcon.ros.node import run_node
+
+    return run_node(remaps)
+
+
+def _ros_sim(args: argparse.Namespace) -> int:
+    import dataclasses
+    import json
+    import time
+
+    from alcon._io import atomic_write_text
+    from alcon.eval.runner import RunConfig
+    from alcon.world.catalog import open_workspace
+
+    remaps = _remaps(args.ros_args)
+    if args.episode < 0:
+        raise AlconError(f"--episode must be >= 0, got {args.episode}")
+    out: Path = args.out
+    if out.is_dir() or not out.parent.is_dir():
+        raise AlconError("cannot write the row here (not a file in an existing folder)", out)
+    if args.planner is not None:
+        from alcon.planners.registry import PLANNERS
+
+        if args.planner not in PLANNERS:
+            raise AlconError(f"unknown planner '{args.planner}'; planners are {', '.join(PLANNERS)}")
+    _need_rospy()
+    furnish_seed = None if args.no_furnish else 0
+    open_workspace(args.workspace, furnish_seed)  # a bad map is refused before ROS is touched
+    import rospy
+
+    from alcon.ros.node import init_ros
+    from alcon.ros.robot import EpisodeRobot, RosLink, play, sim_config_from_params
+
+    init_ros("alcon_sim", remaps, anonymous=True)
+    config = sim_config_from_params(rospy.get_param)
+    robot = EpisodeRobot(RunConfig((args.workspace,), args.seed, furnish_seed=furnish_seed), args.episode)
+    link = RosLink(config)
+    link.connect()
+    planner = link.planner_name(args.planner)
+    t0 = time.perf_counter()
+    times_ms = play(robot, link, planner)
+    wall_s = time.perf_counter() - t0
+    row = robot.row(planner, times_ms)
+    atomic_write_text(out, json.dumps(dataclasses.asdict(row), indent=1) + "\n")
+    print(f"{planner}: {'success' if row.success else 'failure'}, SPL {row.spl:.3f}, path {row.path_m:.1f} m "
+          f"(shortest {row.shortest_m:.1f} m), {row.decisions} decisions in {wall_s:.2f} s; row in {out}")
+    rospy.signal_shutdown("episode done")
+    return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """``python -m alcon.ros.cli ros|ros-sim ...``: the two commands without the rest of ``alcon``."""
+    parser = argparse.ArgumentParser(prog="alcon", description="The waypoint planner on ROS 1.")
+    add_ros_commands(parser.add_subparsers(dest="command", metavar="COMMAND", required=True))
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except AlconError as err:
+        print(f"alcon: error: {err}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())
