@@ -95,7 +95,7 @@ def test_an_unreachable_subgoal_is_blacklisted_after_a_scan(scene: Scene) -> Non
     s = stepper(scene)
     s.start()
     s.execute(s.decision(), Subgoal((0, 50)))  # a wall cell: no path
-    assert s.blacklist == [(0, 50)] and s.idle == 1 and s.sim.path_m == 0.0
+    assert s.ledger.blacklist == [(0, 50)] and s.idle == 1 and s.sim.path_m == 0.0
 
 
 def test_a_subgoal_reached_twice_is_given_up_and_look_at_is_faced(scene: Scene) -> None:
@@ -105,10 +105,10 @@ def test_a_subgoal_reached_twice_is_given_up_and_look_at_is_faced(scene: Scene) 
     s.execute(s.decision(), goal)
     assert s.sim.cell == (5, 20) and s.sim.path_m == pytest.approx(1.0)
     assert s.sim.yaw_rad == pytest.approx(math.pi / 2)
-    assert s.reached == {(5, 20): 1} and s.blacklist == []
+    assert s.ledger.reached == {(5, 20): 1} and s.ledger.blacklist == []
     s.execute(s.decision(), Subgoal((5, 15)))
     s.execute(s.decision(), goal)
-    assert s.reached[(5, 20)] == 2 and s.blacklist == [(5, 20)]
+    assert s.ledger.reached[(5, 20)] == 2 and s.ledger.blacklist == [(5, 20)]
     assert s.sim.decisions == 3 and s.sim.path_m == pytest.approx(2.0)
 
 

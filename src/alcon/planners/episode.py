@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -48,6 +48,39 @@ class Step:
 Trace = Callable[[Step], None]
 
 
+@dataclass
+class SubgoalLedger:
+    """Which subgoals are given up on, and how often each was reached (explore_lite's blacklist).
+
+    The stepper keeps one per episode, and so does the waypoint module for a robot, so the two
+    give up on the same subgoals.
+    """
+
+    blacklist: list[tuple[int, int]] = field(default_factory=list)
+    """Subgoals given up on: their frontier clusters are skipped."""
+    reached: dict[tuple[int, int], int] = field(default_factory=dict)
+    """How often each subgoal was reached."""
+
+    def give_up(self, cell: tuple[int, int]) -> None:
+        """A subgoal that could not be driven to is not proposed again."""
+        self.blacklist.append(cell)
+
+    def arrived(self, goal: tuple[int, int], at: tuple[int, int]) -> bool:
+        """Record a drive to ``goal`` that ended at ``at``; whether it counts as reached. A frontier
+        that stays open after a second visit is given up on."""
+        if abs(at[0] - goal[0]) + abs(at[1] - goal[1]) > REACHED_CELLS:
+            return False
+        self.reached[goal] = self.reached.get(goal, 0) + 1
+        if self.reached[goal] >= 2:
+            self.blacklist.append(goal)
+        return True
+
+    def shifted(self, d_rows: int, d_cols: int) -> SubgoalLedger:
+        """The same ledger in a grid whose cell (0, 0) moved by ``(-d_rows, -d_cols)``."""
+        return SubgoalLedger([(r + d_rows, c + d_cols) for r, c in self.blacklist],
+                             {(r + d_rows, c + d_cols): n for (r, c), n in self.reached.items()})
+
+
 class EpisodeStepper:
     """The LD-ALC protocol: phase 1, execution of subgoals, and when the episode ends."""
 
@@ -56,10 +89,8 @@ class EpisodeStepper:
         self.sim = sim
         self.rng = rng
         self.warmup = RandomFrontier()
-        self.blacklist: list[tuple[int, int]] = []
-        """Subgoals given up on: their frontier clusters are skipped (explore_lite)."""
-        self.reached: dict[tuple[int, int], int] = {}
-        """How often each subgoal was reached."""
+        self.ledger = SubgoalLedger()
+        """Subgoals given up on, and how often each was reached."""
         self.idle = 0
         """Consecutive decisions without a move."""
         self.stopped = False
@@ -85,7 +116,7 @@ class EpisodeStepper:
 
     def decision(self) -> Decision:
         """The geometry of the next decision, with the blacklist applied."""
-        return Decision(self.sim.observation(), blacklist=self.blacklist)
+        return Decision(self.sim.observation(), blacklist=self.ledger.blacklist)
 
     def choose(self, decision: Decision, planner: Planner) -> Choice:
         """Phase 1's random frontier, then ``planner``."""
@@ -104,18 +135,14 @@ class EpisodeStepper:
                 return
             sim.scan()
             if goal is not None:
-                self.blacklist.append(goal.cell)
+                self.ledger.give_up(goal.cell)
             return
         assert goal is not None
         self.idle = 0
         sim.follow(path)
         if sim.done:
             return
-        if abs(sim.cell[0] - goal.cell[0]) + abs(sim.cell[1] - goal.cell[1]) <= REACHED_CELLS:
-            # Reached. A frontier that stays open after a second visit is given up on.
-            self.reached[goal.cell] = self.reached.get(goal.cell, 0) + 1
-            if self.reached[goal.cell] >= 2:
-                self.blacklist.append(goal.cell)
+        self.ledger.arrived(goal.cell, sim.cell)
         look = goal.look_at_xy
         if look is not None:
             xy = sim.world_xy
@@ -124,7 +151,7 @@ class EpisodeStepper:
         yaw = decision.unknown_side_yaw(goal.cell)
         if yaw is not None:
             sim.turn_to(yaw)
-        if self.reached.get(goal.cell, 0) >= 1 and decision.unknown_side_yaw(goal.cell) is not None:
+        if self.ledger.reached.get(goal.cell, 0) >= 1 and decision.unknown_side_yaw(goal.cell) is not None:
             sim.scan()  # the frontier's far side was not covered by one view
 
 

@@ -48,7 +48,7 @@ from numpy.typing import NDArray
 
 from alcon.errors import AlconError
 from alcon.planners.base import Choice, Planner, Reason
-from alcon.planners.episode import REACHED_CELLS
+from alcon.planners.episode import SubgoalLedger
 from alcon.planners.geometric import RandomFrontier
 from alcon.planners.registry import PLANNERS, make_planner
 from alcon.planning.decision import Decision
@@ -397,8 +397,7 @@ class WaypointPlanner:
         self._last_stamp = -math.inf
         self._last_map: _MapInput | None = None
         self._steps = 0
-        self._blacklist: list[tuple[int, int]] = []
-        self._reached: dict[tuple[int, int], int] = {}
+        self._ledger = SubgoalLedger()
         self._sent: tuple[int, int] | None = None
         self._ids: dict[tuple[Any, ...], int] = {}
         self._first_seen: dict[tuple[Any, ...], int] = {}
@@ -486,12 +485,9 @@ class WaypointPlanner:
             self._planner.reset(obs, self._rng)
             self._warmup.reset(obs, self._rng)
             self._reset_planner = False
-        if self._sent is not None and abs(robot[0] - self._sent[0]) + abs(robot[1] - self._sent[1]) <= REACHED_CELLS:
-            # Reached; a frontier that stays open after a second visit is given up on (explore_lite).
-            self._reached[self._sent] = self._reached.get(self._sent, 0) + 1
-            if self._reached[self._sent] >= 2:
-                self._blacklist.append(self._sent)
-        decision = Decision(obs, blacklist=self._blacklist)
+        if self._sent is not None:
+            self._ledger.arrived(self._sent, robot)
+        decision = Decision(obs, blacklist=self._ledger.blacklist)
         choice = (self._warmup if self._steps < self.config.warmup_decisions else self._planner).plan(decision)
         self._steps += 1
         self.decision, self.choice = decision, choice
@@ -499,7 +495,7 @@ class WaypointPlanner:
         self._path = decision.path_to(goal.cell) if goal is not None else np.zeros((0, 2), np.int64)
         self._sent = None
         if goal is not None and len(self._path) <= 1:
-            self._blacklist.append(goal.cell)  # nothing to drive: not proposed again
+            self._ledger.give_up(goal.cell)  # nothing to drive: not proposed again
         elif goal is not None:
             self._sent = goal.cell
         if goal is None:
@@ -569,8 +565,7 @@ class WaypointPlanner:
             self._views = ViewRecord(frame.shape, frame.resolution_m, self.config.robot)
         else:
             self._views = self._views.moved(shift, frame.shape)
-            self._blacklist = [(r + dr, c + dc) for r, c in self._blacklist]
-            self._reached = {(r + dr, c + dc): n for (r, c), n in self._reached.items()}
+            self._ledger = self._ledger.shifted(dr, dc)
             self._sent = None if self._sent is None else (self._sent[0] + dr, self._sent[1] + dc)
             self._planner = _build(self.name, self.config)
             self._warmup = RandomFrontier()
@@ -694,7 +689,7 @@ def play_episode(sim: Simulation, planner: WaypointPlanner) -> list[float]:
     planner.start(grid_to_rosmap(prior.grid), candidates)
     sim.scan()
     fed, idle = 0, 0
-    reached: dict[tuple[int, int], int] = {}
+    arrivals = SubgoalLedger()  # the robot side's own count, for the look-around on a second visit
     times_ms: list[float] = []
     frame = sim.scene.grid.frame
     while not sim.done:
@@ -720,8 +715,7 @@ def play_episode(sim: Simulation, planner: WaypointPlanner) -> list[float]:
         if sim.done:
             break
         gr, gc = (int(v) for v in frame.world_to_cell((waypoint.x, waypoint.y)))
-        if abs(sim.cell[0] - gr) + abs(sim.cell[1] - gc) <= REACHED_CELLS:
-            reached[(gr, gc)] = reached.get((gr, gc), 0) + 1
+        arrivals.arrived((gr, gc), sim.cell)
         if waypoint.look_at_xy is not None:
             here = sim.world_xy
             sim.turn_to(math.atan2(waypoint.look_at_xy[1] - here[1], waypoint.look_at_xy[0] - here[0]))
@@ -729,6 +723,6 @@ def play_episode(sim: Simulation, planner: WaypointPlanner) -> list[float]:
         yaw = planner.face(grid_to_rosmap(sim.internal.grid))
         if yaw is not None:
             sim.turn_to(yaw)
-        if reached.get((gr, gc), 0) >= 1 and planner.face(grid_to_rosmap(sim.internal.grid)) is not None:
+        if arrivals.reached.get((gr, gc), 0) >= 1 and planner.face(grid_to_rosmap(sim.internal.grid)) is not None:
             sim.scan()  # the frontier's far side was not covered by one view
     return times_ms
