@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
+from typing import Any
 
 
 class AlconError(Exception):
@@ -15,3 +17,14 @@ class AlconError(Exception):
         self.problem = problem
         self.source = None if source is None else str(source)
         super().__init__(problem if self.source is None else f"{self.source}: {problem}")
+
+
+def finite(value: Any, what: str) -> float:
+    """``value`` as a finite float, or an :class:`AlconError` naming ``what``."""
+    try:
+        out = float(value)
+    except (TypeError, ValueError):
+        raise AlconError(f"{what} must be a number, got {value!r}") from None
+    if not math.isfinite(out):
+        raise AlconError(f"{what} must be finite, got {out}")
+    return out

@@ -359,3 +359,14 @@ def test_changed_rows_are_found_eight_cells_at_a_time() -> None:
     c = a.copy()
     c[4, 6] = 100  # the last cell, in the tail
     assert _changed_rows(a, c) == (4, 5)
+
+
+def test_a_float32_resolution_from_a_message_is_read_as_its_decimal() -> None:
+    """``nav_msgs/OccupancyGrid.info.resolution`` is float32: 0.1 arrives as 0.10000000149."""
+    from alcon.planners.waypoint import _read_map, float32_decimal
+
+    wire = float(np.float32(0.1))
+    assert wire != 0.1 and float32_decimal(wire) == 0.1 and float32_decimal(0.05) == 0.05
+    origin = SimpleNamespace(position=SimpleNamespace(x=0.0, y=0.0), orientation=SimpleNamespace(z=0.0, w=1.0))
+    msg = SimpleNamespace(info=SimpleNamespace(resolution=wire, width=3, height=2, origin=origin), data=[0] * 6)
+    assert _read_map(msg, "internal map").frame.resolution_m == 0.1

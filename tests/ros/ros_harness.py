@@ -38,15 +38,8 @@ def free_port() -> int:
 
 
 def alcon_command() -> list[str]:
-    """How to run ``alcon ros`` / ``alcon ros-sim``: the ``alcon`` CLI once it has them, else their own module."""
-    from alcon.cli import build_parser
-
-    names: set[str] = set()
-    for action in build_parser()._actions:
-        choices = getattr(action, "choices", None)
-        if isinstance(choices, dict):
-            names |= set(choices)
-    return [sys.executable, "-m", "alcon"] if "ros" in names else [sys.executable, "-m", "alcon.ros.cli"]
+    """How to run ``alcon ros`` / ``alcon ros-sim``: the installed package's own CLI."""
+    return [sys.executable, "-m", "alcon"]
 
 
 class Proc:

@@ -46,7 +46,7 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import NDArray
 
-from alcon.errors import AlconError
+from alcon.errors import AlconError, finite
 from alcon.planners.base import Choice, Planner, Reason
 from alcon.planners.episode import SubgoalLedger
 from alcon.planners.geometric import RandomFrontier
@@ -147,22 +147,12 @@ _OPTIONS = tuple(f.name for f in fields(WaypointConfig))
 # ----------------------------------------------------------------------------------------- input
 
 
-def _finite(value: Any, what: str) -> float:
-    try:
-        out = float(value)
-    except (TypeError, ValueError):
-        raise AlconError(f"{what} must be a number, got {value!r}") from None
-    if not math.isfinite(out):
-        raise AlconError(f"{what} must be finite, got {out}")
-    return out
-
-
 def _pair(value: Any, what: str) -> tuple[float, float]:
     try:
         a, b = value
     except (TypeError, ValueError):
         raise AlconError(f"{what} must be a pair of numbers (m), got {value!r}") from None
-    return _finite(a, what), _finite(b, what)
+    return finite(a, what), finite(b, what)
 
 
 def _pose(value: Any, what: str = "pose") -> Pose:
@@ -170,7 +160,7 @@ def _pose(value: Any, what: str = "pose") -> Pose:
         x, y, yaw = value
     except (TypeError, ValueError):
         raise AlconError(f"{what} must be (x m, y m, yaw rad), got {value!r}") from None
-    return _finite(x, f"{what} x"), _finite(y, f"{what} y"), _finite(yaw, f"{what} yaw")
+    return finite(x, f"{what} x"), finite(y, f"{what} y"), finite(yaw, f"{what} yaw")
 
 
 @dataclass(frozen=True, eq=False)
@@ -210,12 +200,18 @@ def _yaw_of_quaternion(q: Any) -> float:
     return 2.0 * math.atan2(float(getattr(q, "z", 0.0)), float(getattr(q, "w", 1.0)))
 
 
+def float32_decimal(value: float) -> float:
+    """The value a ``float32`` message field carries, as the shortest decimal that gives that float32
+    (0.1, not 0.10000000149), so a map's cells fall on the planning grid they were made on."""
+    return float(str(np.float32(value)))
+
+
 def _read_map(m: Any, what: str) -> _MapInput:
     """Validate a map given as a RosMap, an object with its fields, or a ``nav_msgs/OccupancyGrid``."""
     info = getattr(m, "info", None)
     try:
         if info is not None:
-            resolution, width, height = info.resolution, info.width, info.height
+            resolution, width, height = float32_decimal(info.resolution), info.width, info.height
             origin: Any = (info.origin.position.x, info.origin.position.y, _yaw_of_quaternion(info.origin.orientation))
         else:
             resolution, origin = m.resolution, m.origin
@@ -223,7 +219,7 @@ def _read_map(m: Any, what: str) -> _MapInput:
         raw = m.data
     except AttributeError as err:
         raise AlconError(f"the {what} must have data, resolution and origin (nav_msgs/OccupancyGrid fields): {err}") from None
-    res = _finite(resolution, f"the {what}'s resolution")
+    res = finite(resolution, f"the {what}'s resolution")
     if res <= 0:
         raise AlconError(f"the {what}'s resolution must be > 0 m, got {res}")
     try:
@@ -232,8 +228,8 @@ def _read_map(m: Any, what: str) -> _MapInput:
         raise AlconError(f"the {what}'s origin must be (x, y, yaw), got {origin!r}") from None
     if len(origin) not in (2, 3):
         raise AlconError(f"the {what}'s origin must be (x, y, yaw), got {origin!r}")
-    ox, oy = (_finite(v, f"the {what}'s origin") for v in origin[:2])
-    if len(origin) == 3 and _finite(origin[2], f"the {what}'s origin yaw") != 0.0:
+    ox, oy = (finite(v, f"the {what}'s origin") for v in origin[:2])
+    if len(origin) == 3 and finite(origin[2], f"the {what}'s origin yaw") != 0.0:
         raise AlconError(f"the {what}'s origin is rotated (yaw {float(origin[2])}); only yaw 0 is supported")
     data = np.asarray(raw)
     if data.dtype.kind not in "iub":
@@ -256,8 +252,8 @@ def _read_map(m: Any, what: str) -> _MapInput:
         if data.min() < -128 or data.max() > 127:
             raise AlconError(f"the {what}'s data must fit int8 (-1 unknown, 0..100)")
         data = data.astype(np.int8)
-    occ = _finite(getattr(m, "occupied_thresh", DEFAULT_OCCUPIED_THRESH), f"the {what}'s occupied_thresh")
-    free = _finite(getattr(m, "free_thresh", DEFAULT_FREE_THRESH), f"the {what}'s free_thresh")
+    occ = finite(getattr(m, "occupied_thresh", DEFAULT_OCCUPIED_THRESH), f"the {what}'s occupied_thresh")
+    free = finite(getattr(m, "free_thresh", DEFAULT_FREE_THRESH), f"the {what}'s free_thresh")
     frame = GridFrame((int(data.shape[0]), int(data.shape[1])), res, (ox, oy))
     return _MapInput(data, frame, occ, free)
 
@@ -290,7 +286,7 @@ def _detections(dets: Iterable[ObjectDetection]) -> list[ObjectDetection]:
         if sx < 0 or sy < 0:
             raise AlconError(f"detection {i} ({d.label}) size must not be negative, got {(sx, sy)}")
         if d.score is not None:
-            _finite(d.score, f"detection {i} ({d.label}) score")
+            finite(d.score, f"detection {i} ({d.label}) score")
         if d.kind not in ("object", "room"):
             raise AlconError(f"detection {i} ({d.label}) kind must be 'object' or 'room', got {d.kind!r}")
         out.append(d)
@@ -336,14 +332,14 @@ class WaypointPlanner:
         if isinstance(seed, Sequence) and not isinstance(seed, str):
             options["seed"] = tuple(int(s) for s in seed)
         config = WaypointConfig(**options)
-        res = _finite(config.planning_resolution_m, "planning_resolution_m")
+        res = finite(config.planning_resolution_m, "planning_resolution_m")
         if res <= 0:
             raise AlconError(f"planning_resolution_m must be > 0 m, got {res}")
         if int(config.warmup_decisions) != config.warmup_decisions or config.warmup_decisions < 0:
             raise AlconError(f"warmup_decisions must be an int >= 0, got {config.warmup_decisions!r}")
-        if _finite(config.k_max_m, "k_max_m") < 0 or _finite(config.frame_margin_m, "frame_margin_m") < 0:
+        if finite(config.k_max_m, "k_max_m") < 0 or finite(config.frame_margin_m, "frame_margin_m") < 0:
             raise AlconError("k_max_m and frame_margin_m must be >= 0")
-        _finite(config.min_score, "min_score")
+        finite(config.min_score, "min_score")
         self.name = planner
         """The wrapped planner's registered name."""
         self.config = config
@@ -363,7 +359,7 @@ class WaypointPlanner:
         cands = list(candidates)
         if not cands:
             raise AlconError("at least one PVP candidate is needed")
-        default_k = None if k_m is None else _finite(k_m, "K")
+        default_k = None if k_m is None else finite(k_m, "K")
         points, labels, ks = [], [], []
         for i, c in enumerate(cands):
             if not isinstance(c, Candidate):
@@ -371,7 +367,7 @@ class WaypointPlanner:
             points.append(_pair((c.x, c.y), f"candidate {i} position"))
             if not isinstance(c.label, str) or not c.label.strip():
                 raise AlconError(f"candidate {i} has no landmark label")
-            k = default_k if c.k_m is None else _finite(c.k_m, f"candidate {i} K")
+            k = default_k if c.k_m is None else finite(c.k_m, f"candidate {i} K")
             if k is None:
                 raise AlconError(f"candidate {i} has no K: give Candidate.k_m or start(..., k_m=K)")
             if k < 0:
@@ -427,7 +423,7 @@ class WaypointPlanner:
         derived, on the map of that moment, when the planner reads the record (:mod:`alcon.sim.views`)."""
         self._need_start()
         p = _pose(pose)
-        t = self._last_stamp if stamp is None else _finite(stamp, "stamp")
+        t = self._last_stamp if stamp is None else finite(stamp, "stamp")
         if t < self._last_stamp:
             raise AlconError(f"pose stamp {t} is older than the last one ({self._last_stamp})")
         if self._last_map is not None and not self._last_map.contains(p[0], p[1]):

@@ -1,13 +1,12 @@
 """The ``alcon ros`` and ``alcon ros-sim`` commands (SPEC §14).
 
 ``add_ros_commands(subparsers)`` adds both to the ``alcon`` command line; ``rospy`` is imported
-only when one of them runs. ``python -m alcon.ros.cli`` runs them on their own.
+only when one of them runs.
 """
 
 from __future__ import annotations
 
 import argparse
-import sys
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -117,21 +116,3 @@ def _ros_sim(args: argparse.Namespace) -> int:
           f"(shortest {row.shortest_m:.1f} m), {row.decisions} decisions in {wall_s:.2f} s; row in {out}")
     rospy.signal_shutdown("episode done")
     return 0
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    """``python -m alcon.ros.cli ros|ros-sim ...``: the two commands without the rest of ``alcon``."""
-    parser = argparse.ArgumentParser(prog="alcon", description="The waypoint planner on ROS 1.")
-    add_ros_commands(parser.add_subparsers(dest="command", metavar="COMMAND", required=True))
-    args = parser.parse_args(argv)
-    try:
-        return int(args.func(args) or 0)
-    except AlconError as err:
-        print(f"alcon: error: {err}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        return 130
-
-
-if __name__ == "__main__":
-    sys.exit(main())

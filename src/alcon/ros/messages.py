@@ -36,8 +36,8 @@ from nav_msgs.msg import OccupancyGrid
 from std_msgs.msg import Header
 from visualization_msgs.msg import Marker, MarkerArray
 
-from alcon.errors import AlconError
-from alcon.planners.waypoint import Candidate, ObjectDetection, Pose
+from alcon.errors import AlconError, finite
+from alcon.planners.waypoint import Candidate, ObjectDetection, Pose, float32_decimal
 from alcon.world.map_io import RosMap, rosmap_to_grid
 
 ROOM_NS: str = "room"
@@ -65,18 +65,8 @@ def quaternion_of_yaw(yaw_rad: float) -> Quaternion:
     return Quaternion(0.0, 0.0, math.sin(yaw_rad / 2.0), math.cos(yaw_rad / 2.0))
 
 
-def _finite(value: Any, what: str) -> float:
-    try:
-        out = float(value)
-    except (TypeError, ValueError):
-        raise AlconError(f"{what} must be a number, got {value!r}") from None
-    if not math.isfinite(out):
-        raise AlconError(f"{what} must be finite, got {out}")
-    return out
-
-
 def _unit(q: Any, what: str, zero_is_identity: bool = False) -> tuple[float, float, float, float]:
-    x, y, z, w = (_finite(getattr(q, k), f"{what} orientation {k}") for k in "xyzw")
+    x, y, z, w = (finite(getattr(q, k), f"{what} orientation {k}") for k in "xyzw")
     n = math.sqrt(x * x + y * y + z * z + w * w)
     if n < 1e-9:
         if zero_is_identity:
@@ -116,19 +106,13 @@ def map_message(m: RosMap, stamp: int, frame_id: str, cls: Any = OccupancyGrid) 
     return msg
 
 
-def _wire_resolution(value: float) -> float:
-    """The resolution a ``float32`` field carries: the shortest decimal that gives that float32
-    (0.1, not 0.10000000149), so a map's cells fall on the planning grid they were made on."""
-    return float(str(np.float32(value)))
-
-
 def read_map(msg: Any, what: str = "map") -> RosMap:
     """The :class:`RosMap` of a ``nav_msgs/OccupancyGrid``, validated: resolution > 0, data of
     width x height cells in -1..100, a finite, unrotated origin. The resolution, a float32 on the
     wire, is read as the shortest decimal that gives it."""
     try:
         info, data = msg.info, msg.data
-        res = _wire_resolution(_finite(info.resolution, f"the {what}'s resolution"))
+        res = float32_decimal(finite(info.resolution, f"the {what}'s resolution"))
         width, height = int(info.width), int(info.height)
         position, orientation = info.origin.position, info.origin.orientation
     except AttributeError as err:
@@ -144,7 +128,7 @@ def read_map(msg: Any, what: str = "map") -> RosMap:
         raise AlconError(f"the {what}'s data must be integer occupancy, got {cells.dtype}")
     if cells.size and (int(cells.min()) < -1 or int(cells.max()) > 100):
         raise AlconError(f"the {what}'s data must be -1 (unknown) or 0..100, found {int(cells.min())}..{int(cells.max())}")
-    ox, oy = _finite(position.x, f"the {what}'s origin x"), _finite(position.y, f"the {what}'s origin y")
+    ox, oy = finite(position.x, f"the {what}'s origin x"), finite(position.y, f"the {what}'s origin y")
     qx, qy, qz, qw = _unit(orientation, f"the {what}'s origin", zero_is_identity=True)
     if abs(qx) > _ROTATION_TOL or abs(qy) > _ROTATION_TOL or abs(qz) > _ROTATION_TOL:
         yaw = math.degrees(math.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz)))
@@ -184,7 +168,7 @@ def read_pose(msg: Any, what: str = "pose") -> tuple[int, Pose]:
         p, q, stamp = msg.pose.position, msg.pose.orientation, stamp_ns(msg.header)
     except AttributeError as err:
         raise AlconError(f"the {what} is not a geometry_msgs/PoseStamped ({err})") from None
-    x, y = _finite(p.x, f"the {what}'s x"), _finite(p.y, f"the {what}'s y")
+    x, y = finite(p.x, f"the {what}'s x"), finite(p.y, f"the {what}'s y")
     return stamp, (x, y, yaw_of_quaternion(q, f"the {what}'s"))
 
 
@@ -204,7 +188,7 @@ def read_point(msg: Any, what: str = "point") -> tuple[int, tuple[float, float]]
         p, stamp = msg.point, stamp_ns(msg.header)
     except AttributeError as err:
         raise AlconError(f"the {what} is not a geometry_msgs/PointStamped ({err})") from None
-    return stamp, (_finite(p.x, f"the {what}'s x"), _finite(p.y, f"the {what}'s y"))
+    return stamp, (finite(p.x, f"the {what}'s x"), finite(p.y, f"the {what}'s y"))
 
 
 # ----------------------------------------------------------------------------------------- detections
@@ -263,8 +247,8 @@ def read_markers(msg: Any) -> tuple[list[MarkerUpdate], list[str]]:
             problems.append(f"marker {i} (ns '{key[0]}', id {key[1]}) has no label (neither text nor ns)")
             continue
         try:
-            center = (_finite(m.pose.position.x, "centre x"), _finite(m.pose.position.y, "centre y"))
-            size = (_finite(m.scale.x, "scale x"), _finite(m.scale.y, "scale y"))
+            center = (finite(m.pose.position.x, "centre x"), finite(m.pose.position.y, "centre y"))
+            size = (finite(m.scale.x, "scale x"), finite(m.scale.y, "scale y"))
         except AlconError as err:
             problems.append(f"marker {i} ({label}): {err}")
             continue
@@ -303,8 +287,8 @@ def read_candidates(msg: Any, labels: Any, k_m: Any) -> list[Candidate]:
     for i, (p, label, k) in enumerate(zip(poses, labels, ks, strict=True)):
         if not isinstance(label, str) or not label.strip():
             raise AlconError(f"candidate {i} has no label")
-        kk = _finite(k, f"candidate {i}'s K")
+        kk = finite(k, f"candidate {i}'s K")
         if kk < 0:
             raise AlconError(f"candidate {i}'s K must be >= 0 m, got {kk:g}")
-        out.append(Candidate(_finite(p.position.x, f"candidate {i}'s x"), _finite(p.position.y, f"candidate {i}'s y"), label, kk))
+        out.append(Candidate(finite(p.position.x, f"candidate {i}'s x"), finite(p.position.y, f"candidate {i}'s y"), label, kk))
     return out
