@@ -50,7 +50,10 @@ def play_all(ros: Ros, planner: str, out: Path) -> tuple[dict[tuple[int, str], E
         wall_s.append(time.perf_counter() - t0)
         rows[(episode, planner)] = EpisodeRow(**json.loads(path.read_text()))
     assert node.alive
-    said = [line for line in node.lines if line.startswith(("[WARN]", "[ERROR]"))]
+    # ROS orders no messages across topics, so a task may overtake its latched prior map; the node
+    # says so and starts the task when the map arrives (ros-sim waits for that): not a fault here.
+    said = [line for line in node.lines
+            if line.startswith(("[WARN]", "[ERROR]")) and "arrived before any prior map" not in line]
     assert not said, "\n".join(said)
     return rows, wall_s
 
