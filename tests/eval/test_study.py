@@ -55,8 +55,13 @@ def test_k_sweep_bins_a_non_default_k_range(tmp_path: Path) -> None:
     assert report == tmp_path / "k" / "report.md"
     text = report.read_text()
     assert "| planner | K 1–2 m | K 2–4 m | K 4–8 m | K 8–10 m |" in text
-    record = json.loads((tmp_path / "k" / "k_sweep.json").read_text())
+    def refuse(token: str) -> float:
+        raise AssertionError(f"k_sweep.json holds {token}: not strict JSON")
+
+    # 3 episodes in 4 bins: some bin is empty, and its mean and CI are null, not NaN.
+    record = json.loads((tmp_path / "k" / "k_sweep.json").read_text(), parse_constant=refuse)
     assert record["bins_m"] == [[1.0, 2.0], [2.0, 4.0], [4.0, 8.0], [8.0, 10.0]]
+    assert any(c["spl"] is None for p in PLANNERS for c in record["spl"][p])
     store = EpisodeStore(tmp_path / "k" / "benchmark" / "episodes.sqlite")
     try:
         rows = store.rows()

@@ -79,7 +79,7 @@ def calibration_info(planners: Sequence[str]) -> CalibrationInfo:
             "fallback": bool(used_by) and cal is None, "problem": status.problem}
 
 
-def _strict_json(value: object) -> object:
+def strict_json(value: object) -> object:
     """``value`` with NaN and infinities as None, so that ``summary.json`` is standard JSON.
 
     A planner with no episode (every episode skipped) has NaN metrics; ``json.dumps`` would write
@@ -89,9 +89,9 @@ def _strict_json(value: object) -> object:
     if isinstance(value, float):
         return value if math.isfinite(value) else None
     if isinstance(value, dict):
-        return {k: _strict_json(v) for k, v in value.items()}
+        return {k: strict_json(v) for k, v in value.items()}
     if isinstance(value, (list, tuple)):
-        return [_strict_json(v) for v in value]
+        return [strict_json(v) for v in value]
     return value
 
 
@@ -196,6 +196,6 @@ def run_benchmark(config: BenchmarkConfig) -> Summary:
     summary = build_summary(header, config.planners, rows)
     # Both outputs are written to a temporary file and renamed into place (alcon._io): a kill
     # leaves the previous file or the new one, never part of one.
-    atomic_write_text(out / "summary.json", json.dumps(_strict_json(summary), indent=1, allow_nan=False) + "\n")
+    atomic_write_text(out / "summary.json", json.dumps(strict_json(summary), indent=1, allow_nan=False) + "\n")
     write_report(out, summary, rows)
     return summary

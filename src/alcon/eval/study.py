@@ -34,7 +34,7 @@ from tqdm import tqdm
 
 from alcon._io import atomic_write_text, ensure_writable_dir
 from alcon.errors import AlconError
-from alcon.eval.benchmark import BenchmarkConfig, run_benchmark
+from alcon.eval.benchmark import BenchmarkConfig, run_benchmark, strict_json
 from alcon.eval.figures import alcon_vs_k, k_bin_table, k_bins_m, save_png
 from alcon.eval.report import results_table
 from alcon.eval.rows import EpisodeRow
@@ -153,7 +153,7 @@ def k_sweep(config: BenchmarkConfig) -> Path:
     lines += [""] + [f"![{f}]({f})" for f in figures] + [""]
     report = out / "report.md"
     atomic_write_text(report, "\n".join(lines))
-    atomic_write_text(out / "k_sweep.json", json.dumps(record, indent=1) + "\n")
+    atomic_write_text(out / "k_sweep.json", json.dumps(strict_json(record), indent=1, allow_nan=False) + "\n")
     return report
 
 
