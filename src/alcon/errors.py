@@ -16,7 +16,9 @@ class AlconError(Exception):
     def __init__(self, problem: str, source: str | Path | None = None) -> None:
         self.problem = problem
         self.source = None if source is None else str(source)
-        super().__init__(problem if self.source is None else f"{self.source}: {problem}")
+        # One line whatever a file name or value holds: line breaks are shown escaped.
+        text = problem if self.source is None else f"{self.source}: {problem}"
+        super().__init__(text.replace("\r", "\\r").replace("\n", "\\n"))
 
 
 def finite(value: Any, what: str) -> float:
