@@ -17,7 +17,7 @@ from alcon.sim.sensor import FovSensor
 from alcon.world.geodesic import GridGraph
 from alcon.world.grid import FREE, OCCUPIED, UNKNOWN, Grid
 from alcon.world.traversability import main_component, traversable_mask
-from alcon.world.workspace import Workspace
+from alcon.world.workspace import Room, Workspace, WorldObject
 
 SHARED = Path(__file__).resolve().parents[1].parent / "shared"
 """The project's shared folder (``/work/shared`` as seen from ``/work/main/tests``)."""
@@ -109,3 +109,28 @@ def text_map() -> Callable[[Sequence[str]], NDArray[np.uint8]]:
 def make_observation() -> Callable[..., Observation]:
     """``make_observation(cells, robot, **kw)``: :func:`observation_of`."""
     return observation_of
+
+
+def corridor_workspace(with_rooms: bool = False) -> Workspace:
+    """The hand-made corridor of the sim and stepper tests: 12 x 100 cells of 0.1 m, one-cell walls,
+    a refrigerator (object 0) in cells rows 4..7, cols 95..98; ``with_rooms``: a living room
+    (cols 1..49) and the kitchen (cols 50..98) holding the fridge."""
+    cells = np.full((12, 100), FREE, dtype=np.uint8)
+    cells[0, :] = cells[-1, :] = OCCUPIED
+    cells[:, 0] = cells[:, -1] = OCCUPIED
+    cells[4:8, 95:99] = OCCUPIED
+    fridge = WorldObject(0, "refrigerator", (9.7, 0.6), (0.4, 0.4), room=2)
+    rooms: tuple[Room, ...] = ()
+    room_ids = None
+    if with_rooms:
+        rooms = (Room(1, "living room"), Room(2, "kitchen"))
+        room_ids = np.zeros(cells.shape, dtype=np.int32)
+        room_ids[1:11, 1:50] = 1
+        room_ids[1:11, 50:99] = 2
+    return Workspace("corridor", Grid.from_cells(cells), rooms, room_ids, (fridge,))
+
+
+@pytest.fixture(scope="session")
+def corridor() -> Callable[..., Workspace]:
+    """:func:`corridor_workspace`, for test modules (which cannot import this conftest by name)."""
+    return corridor_workspace

@@ -7,6 +7,7 @@ The corridor is 1.2 m x 10 m (12 x 100 cells, one-cell walls), a refrigerator in
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 import pytest
@@ -18,20 +19,14 @@ from alcon.planning.decision import Decision, Subgoal
 from alcon.sim.episodes import EpisodeConfig, EpisodeSpec, TargetSpec
 from alcon.sim.scene import Scene
 from alcon.sim.simulation import Simulation
-from alcon.world.grid import FREE, OCCUPIED, Grid
-from alcon.world.workspace import Workspace, WorldObject
+from alcon.world.workspace import Workspace
 
 START = (5, 10)
 
 
 @pytest.fixture(scope="module")
-def scene() -> Scene:
-    cells = np.full((12, 100), FREE, dtype=np.uint8)
-    cells[0, :] = cells[-1, :] = OCCUPIED
-    cells[:, 0] = cells[:, -1] = OCCUPIED
-    cells[4:8, 95:99] = OCCUPIED
-    fridge = WorldObject(0, "refrigerator", (9.7, 0.6), (0.4, 0.4))
-    return Scene(Workspace("corridor", Grid.from_cells(cells), objects=(fridge,)))
+def scene(corridor: Callable[..., Workspace]) -> Scene:
+    return Scene(corridor())
 
 
 def spec(scene: Scene) -> EpisodeSpec:

@@ -10,6 +10,7 @@ the geodesic distance from a cell in column c <= 79 to it is exactly (79 - c) * 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 import pytest
@@ -19,38 +20,21 @@ from alcon.sim.episodes import EpisodeConfig, sample_episode
 from alcon.sim.prior import Drift, Prior
 from alcon.sim.scene import Scene
 from alcon.world.grid import FREE, OCCUPIED, UNKNOWN, Grid
-from alcon.world.workspace import Room, Workspace, WorldObject
-
-FRIDGE = WorldObject(0, "refrigerator", (9.7, 0.6), (0.4, 0.4), room=2)
-
-
-def corridor(with_rooms: bool = False) -> Workspace:
-    cells = np.full((12, 100), FREE, dtype=np.uint8)
-    cells[0, :] = cells[-1, :] = OCCUPIED
-    cells[:, 0] = cells[:, -1] = OCCUPIED
-    cells[4:8, 95:99] = OCCUPIED
-    rooms: tuple[Room, ...] = ()
-    room_ids = None
-    if with_rooms:
-        rooms = (Room(1, "living room"), Room(2, "kitchen"))
-        room_ids = np.zeros(cells.shape, dtype=np.int32)
-        room_ids[1:11, 1:50] = 1
-        room_ids[1:11, 50:99] = 2
-    return Workspace("corridor", Grid.from_cells(cells), rooms, room_ids, (FRIDGE,))
+from alcon.world.workspace import Workspace
 
 
 @pytest.fixture(scope="module")
-def scene() -> Scene:
+def scene(corridor: Callable[..., Workspace]) -> Scene:
     return Scene(corridor())
 
 
 @pytest.fixture(scope="module")
-def room_scene() -> Scene:
+def room_scene(corridor: Callable[..., Workspace]) -> Scene:
     return Scene(corridor(with_rooms=True))
 
 
 def test_hand_made_corridor_geometry(scene: Scene) -> None:
-    assert scene.workspace.object_cells(FRIDGE).tolist() == [[r, c] for r in range(4, 8) for c in range(95, 99)]
+    assert scene.workspace.object_cells(scene.workspace.objects[0]).tolist() == [[r, c] for r in range(4, 8) for c in range(95, 99)]
     # 8 rows x 96 columns, minus the 6 x 4 cells next to the fridge (rows 3..8, cols 94..97).
     assert scene.traversable.sum() == 8 * 96 - 24
     region = scene.success_region(0)
@@ -97,9 +81,9 @@ def test_pvp_is_in_the_success_region(scene: Scene) -> None:
         assert (t.object_id, t.label, t.target_xy, t.target_size_xy) == (0, "refrigerator", (9.7, 0.6), (0.4, 0.4))
         r, c = t.pvp_cell
         assert scene.traversable[r, c]
-        assert FRIDGE.distance_m(np.array(t.pvp_xy)) <= 1.6
+        assert scene.workspace.objects[0].distance_m(np.array(t.pvp_xy)) <= 1.6
         assert t.pvp_xy == pytest.approx(tuple(scene.grid.cell_to_world(t.pvp_cell)))
-        fridge = scene.workspace.object_cells(FRIDGE)
+        fridge = scene.workspace.object_cells(scene.workspace.objects[0])
         los = scene.sensor.line_of_sight(np.repeat([[r, c]], len(fridge), axis=0), fridge)
         assert los.any()
 

@@ -1,6 +1,6 @@
 """A scene on the planning grid with its ground truth on the true map (SPEC §2, §5, §14).
 
-The corridor of ``test_episodes`` (1.2 m x 10 m, a refrigerator with box x 9.5..9.9 m) made at
+The corridor of ``tests/conftest.py`` (1.2 m x 10 m, a refrigerator with box x 9.5..9.9 m) made at
 0.05 m and 0.025 m by repeating each 0.1 m cell: on the planning grid it is the 0.1 m corridor
 again; ground truth is judged on the fine map.
 """
@@ -8,6 +8,7 @@ again; ground truth is judged on the fine map.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import replace
 
 import numpy as np
@@ -17,23 +18,7 @@ from alcon.sim.episodes import EpisodeConfig, EpisodeSpec, TargetSpec, sample_ep
 from alcon.sim.scene import Scene
 from alcon.sim.simulation import Simulation
 from alcon.world.grid import FREE, OCCUPIED, Grid
-from alcon.world.workspace import Room, Workspace, WorldObject
-
-FRIDGE = WorldObject(0, "refrigerator", (9.7, 0.6), (0.4, 0.4), room=2)
-
-
-def corridor(with_rooms: bool = False) -> Workspace:
-    """12 x 100 cells of 0.1 m, one-cell walls, the fridge in cells rows 4..7, cols 95..98."""
-    cells = np.full((12, 100), FREE, dtype=np.uint8)
-    cells[0, :] = cells[-1, :] = OCCUPIED
-    cells[:, 0] = cells[:, -1] = OCCUPIED
-    cells[4:8, 95:99] = OCCUPIED
-    if not with_rooms:
-        return Workspace("corridor", Grid.from_cells(cells), objects=(FRIDGE,))
-    room_ids = np.zeros(cells.shape, dtype=np.int32)
-    room_ids[1:11, 1:50] = 1
-    room_ids[1:11, 50:99] = 2
-    return Workspace("corridor", Grid.from_cells(cells), (Room(1, "living room"), Room(2, "kitchen")), room_ids, (FRIDGE,))
+from alcon.world.workspace import Workspace, WorldObject
 
 
 def upsample(ws: Workspace, factor: int) -> Workspace:
@@ -45,18 +30,18 @@ def upsample(ws: Workspace, factor: int) -> Workspace:
 
 
 @pytest.fixture(scope="module")
-def fine() -> Scene:
+def fine(corridor: Callable[..., Workspace]) -> Scene:
     return Scene(upsample(corridor(with_rooms=True), 2))
 
 
-def test_a_map_at_the_planning_resolution_is_its_own_truth() -> None:
+def test_a_map_at_the_planning_resolution_is_its_own_truth(corridor: Callable[..., Workspace]) -> None:
     scene = Scene(corridor())
     assert scene.same_grid and scene.workspace.grid is scene.truth.grid
     assert scene.traversable is scene.truth.traversable and scene.sensor is scene.truth.sensor
     assert scene.truth_cell((5, 30)).tolist() == [5, 30]
 
 
-def test_the_robot_lives_on_the_planning_grid(fine: Scene) -> None:
+def test_the_robot_lives_on_the_planning_grid(fine: Scene, corridor: Callable[..., Workspace]) -> None:
     coarse = Scene(corridor(with_rooms=True))
     assert not fine.same_grid
     assert fine.grid.resolution_m == 0.1 and fine.truth.grid.resolution_m == 0.05
@@ -67,7 +52,7 @@ def test_the_robot_lives_on_the_planning_grid(fine: Scene) -> None:
     assert (fine.object_id == coarse.object_id).all()
 
 
-def test_success_regions_and_distances_are_judged_on_the_true_map(fine: Scene) -> None:
+def test_success_regions_and_distances_are_judged_on_the_true_map(fine: Scene, corridor: Callable[..., Workspace]) -> None:
     # Fine cell k's centre is at x = (k + 0.5) * 0.05; within 1.6 m of the box (x >= 7.9 m) from k = 158.
     region = fine.success_region(0)
     assert region[:, 1].min() == 158
