@@ -12,7 +12,10 @@ import math
 import numpy as np
 import pytest
 
-from alcon.world.geodesic import GridGraph
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import dijkstra
+
+from alcon.world.geodesic import NO_PREDECESSOR, OFFSETS, GridGraph
 
 RES = 0.1
 SQRT2 = math.sqrt(2.0)
@@ -139,13 +142,71 @@ def test_at_returns_inf_outside_the_grid_and_limit_cuts_the_search() -> None:
     assert np.isinf(limited.distance_m[0, 11])
 
 
-def test_graph_edges_have_metric_weights() -> None:
-    mask = np.ones((2, 2), dtype=bool)
-    graph = GridGraph.build(mask, RES)
-    assert graph.matrix.shape == (4, 4)
-    dense = graph.matrix.toarray()
-    a, b, d = graph.node_of[0, 0], graph.node_of[0, 1], graph.node_of[1, 1]
-    assert dense[a, b] == pytest.approx(0.1)
-    assert dense[a, d] == pytest.approx(0.1 * SQRT2)
-    assert (dense == dense.T).all()
-    assert graph.matrix.nnz == 12  # each of the 4 nodes touches the 3 others
+def test_step_lengths_are_metric() -> None:
+    graph = GridGraph.build(np.ones((2, 2), dtype=bool), RES)
+    assert graph.step_m.tolist() == pytest.approx([0.1 * SQRT2, 0.1, 0.1 * SQRT2, 0.1, 0.1, 0.1 * SQRT2, 0.1, 0.1 * SQRT2])
+    field = graph.field(np.array([[0, 0]]))
+    assert field.distance_m.ravel().tolist() == pytest.approx([0.0, 0.1, 0.1, 0.1 * SQRT2])
+
+
+def test_ties_between_equal_paths_go_to_the_earlier_offset() -> None:
+    # On an open 3 x 3 grid from (0,0), (2,2) has one shortest path, the diagonal. (1,2) has two:
+    # through (0,1) (an axis step, then a diagonal, offset (-1,-1) from (1,2)) and through (1,1)
+    # (a diagonal, then an axis step, offset (0,-1)). Both sums are the same float, 0.1 + 0.1*sqrt2;
+    # (0,2) is not on one (0.2 + 0.1). Offset (-1,-1) comes first in OFFSETS, so (0,1) wins.
+    field = GridGraph.build(np.ones((3, 3), dtype=bool), RES).field(np.array([[0, 0]]))
+    assert field.path_from_source((2, 2)).tolist() == [[0, 0], [1, 1], [2, 2]]
+    assert OFFSETS[int(field.predecessor[1, 2])] == (-1, -1)
+    assert field.path_from_source((1, 2)).tolist() == [[0, 0], [0, 1], [1, 2]]
+    assert field.path_from_source((2, 0)).tolist() == [[0, 0], [1, 0], [2, 0]]
+    assert field.predecessor[0, 0] == NO_PREDECESSOR
+
+
+def _scipy_distances(mask: np.ndarray, res: float, sources: np.ndarray, limit_m: float) -> np.ndarray:
+    """The same search through scipy's Dijkstra on an explicit CSR graph (the reference)."""
+    rows, cols = mask.shape
+    node = np.full(mask.shape, -1, np.int64)
+    flat = np.flatnonzero(mask)
+    node.ravel()[flat] = np.arange(len(flat))
+    r, c = np.divmod(flat, cols)
+    src, dst, weight = [], [], []
+    for dr, dc in OFFSETS:
+        rr, cc = r + dr, c + dc
+        ok = (rr >= 0) & (rr < rows) & (cc >= 0) & (cc < cols)
+        ok[ok] &= mask[rr[ok], cc[ok]]
+        src.append(node.ravel()[flat[ok]])
+        dst.append(node[rr[ok], cc[ok]])
+        weight.append(np.full(int(ok.sum()), math.hypot(dr, dc) * res))
+    graph = csr_matrix((np.concatenate(weight), (np.concatenate(src), np.concatenate(dst))), shape=(len(flat),) * 2)
+    nodes = node[sources[:, 0], sources[:, 1]]
+    d = dijkstra(graph, indices=np.unique(nodes[nodes >= 0]), min_only=True, limit=limit_m)
+    out = np.full(mask.shape, np.inf)
+    out.ravel()[flat] = d
+    return out
+
+
+def _canonical_predecessor(distance_m: np.ndarray, res: float) -> np.ndarray:
+    """Per cell, the first offset whose neighbour lies on a shortest path to it (-1 if none)."""
+    rows, cols = distance_m.shape
+    padded = np.pad(distance_m, 1, constant_values=np.inf)
+    out = np.full(distance_m.shape, NO_PREDECESSOR, np.int64)
+    for k in range(7, -1, -1):
+        dr, dc = OFFSETS[k]
+        before = padded[1 + dr : 1 + dr + rows, 1 + dc : 1 + dc + cols] + math.hypot(dr, dc) * res
+        out[np.isfinite(distance_m) & (before == distance_m)] = k
+    return out
+
+
+def test_the_kernel_gives_scipys_distances_bit_for_bit_and_the_canonical_paths() -> None:
+    rng = np.random.default_rng(0)
+    for _ in range(60):
+        mask = rng.random((int(rng.integers(1, 30)), int(rng.integers(1, 30)))) < rng.uniform(0.5, 1.0)
+        free = np.argwhere(mask)
+        if not len(free):
+            continue
+        sources = free[rng.choice(len(free), size=min(len(free), int(rng.integers(1, 4))), replace=False)]
+        res, limit_m = float(rng.choice([0.05, 0.1, 0.07])), float(rng.choice([np.inf, 0.5, 1.3]))
+        field = GridGraph.build(mask, res).field(sources, limit_m=limit_m)
+        reference = _scipy_distances(mask, res, sources, limit_m)
+        assert np.array_equal(field.distance_m, reference)
+        assert np.array_equal(field.predecessor.astype(np.int64), _canonical_predecessor(reference, res))
