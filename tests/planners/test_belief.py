@@ -212,3 +212,52 @@ def test_multi_pvp_success_counts_any_candidate() -> None:
     away.yaw_rad = math.pi
     away.observe()
     assert not away.success
+
+
+def test_closed_pockets_match_a_whole_map_labelling() -> None:
+    """The window-local search finds the same wall-interior pockets as labelling the whole map."""
+    from scipy import ndimage
+
+    from alcon.planners.belief import _closed_pockets
+    from alcon.world.grid import FREE, OCCUPIED, UNKNOWN
+    from alcon.world.traversability import dilate_square
+
+    # Hand-made: a 3 x 3 unknown pocket inside a wall block (closed) and unknown beyond (open).
+    cells = np.full((7, 9), FREE, np.uint8)
+    cells[1:6, 1:6] = OCCUPIED
+    cells[2:5, 2:5] = UNKNOWN
+    cells[:, 7:] = UNKNOWN
+    closed = _closed_pockets(cells, FREE, UNKNOWN, 0, 7, 0, 9)
+    assert np.argwhere(closed).tolist() == [[r, c] for r in range(2, 5) for c in range(2, 5)]
+    rng = np.random.default_rng(0)
+    codes = np.array([FREE, OCCUPIED, UNKNOWN], np.uint8)
+    for _ in range(100):
+        h, w = (int(v) for v in rng.integers(1, 25, 2))
+        cells = codes[rng.choice(3, size=(h, w), p=rng.dirichlet([1, 1, 1]))]
+        unknown = cells == UNKNOWN
+        edge = unknown & dilate_square(cells == FREE, 1)
+        pockets, n = ndimage.label(unknown)
+        is_open = np.zeros(n + 1, bool)
+        is_open[np.concatenate([pockets[edge], pockets[0], pockets[-1], pockets[:, 0], pockets[:, -1]])] = True
+        is_open[0] = True
+        r0, r1 = sorted(int(v) for v in rng.integers(0, h + 1, 2))
+        c0, c1 = sorted(int(v) for v in rng.integers(0, w + 1, 2))
+        assert np.array_equal(_closed_pockets(cells, FREE, UNKNOWN, r0, r1, c0, c1), ~is_open[pockets][r0:r1, c0:c1])
+
+
+def test_disk_convolution_is_scipys_fftconvolve_bit_for_bit() -> None:
+    from scipy import signal
+
+    from alcon.planners.belief import _conv, _disk
+
+    rng = np.random.default_rng(2)
+    for shape in [(5, 7), (40, 33), (97, 120)]:
+        a = rng.random(shape)
+        want = np.maximum(signal.fftconvolve(a, _disk(16.0), mode="same"), 0.0)
+        assert np.array_equal(_conv(a, 16.0), want)
+    # A single 1 spreads into the disk: 5 cells for radius 1 (the cross), exactly 1 each.
+    one = np.zeros((5, 5))
+    one[2, 2] = 1.0
+    assert _disk(1.0).tolist() == [[0, 1, 0], [1, 1, 1], [0, 1, 0]]
+    assert np.allclose(_conv(one, 1.0)[1:4, 1:4], _disk(1.0), atol=1e-12)
+    assert np.allclose(_conv(one, 1.0).sum(), 5.0)

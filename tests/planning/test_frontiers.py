@@ -143,3 +143,18 @@ def test_nothing_known_means_no_frontier() -> None:
     cells = np.full((5, 5), UNKNOWN, dtype=np.uint8)
     trav = np.zeros((5, 5), dtype=bool)
     assert find_frontiers(cells, trav, np.full((5, 5), np.inf), RES) == []
+
+
+def test_grouping_matches_scipy_labels_on_random_masks() -> None:
+    from scipy import ndimage
+
+    from alcon.planning.frontiers import _groups
+
+    rng = np.random.default_rng(1)
+    for _ in range(40):
+        mask = rng.random((int(rng.integers(1, 40)), int(rng.integers(1, 40)))) < rng.uniform(0.05, 0.6)
+        labels, n = ndimage.label(mask, structure=np.ones((3, 3), bool))
+        flat, starts = _groups(mask.ravel().copy(), mask.shape[1])
+        assert len(starts) == n + 1 and starts[-1] == mask.sum()
+        for k in range(n):
+            assert flat[starts[k] : starts[k + 1]].tolist() == np.flatnonzero(labels == k + 1).tolist()

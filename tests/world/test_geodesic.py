@@ -11,7 +11,6 @@ import math
 
 import numpy as np
 import pytest
-
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 

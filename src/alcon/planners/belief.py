@@ -41,8 +41,9 @@ from dataclasses import dataclass, replace
 from functools import lru_cache
 
 import numpy as np
+from numba import njit
 from numpy.typing import ArrayLike, NDArray
-from scipy import ndimage, signal
+from scipy import fft as sp_fft
 from scipy.spatial import cKDTree
 
 from alcon.planners.base import NOTHING, BeliefView, Choice, Planner
@@ -53,7 +54,7 @@ from alcon.sim.observation import Observation
 from alcon.sim.robot import RobotModel
 from alcon.world.grid import FREE, UNKNOWN
 from alcon.world.object_table import load_object_table
-from alcon.world.traversability import EIGHT_CONNECTED, clearance_m
+from alcon.world.traversability import clearance_m, dilate_square
 
 ScoreFn = Callable[[Observation], NDArray[np.uint8]]
 """Returns the TFP score map over the whole internal grid (drawing the episode's score noise)."""
@@ -103,9 +104,66 @@ def _disk(radius_cells: float) -> NDArray[np.float64]:
     return (np.hypot(dr, dc) <= radius_cells).astype(float)
 
 
-def _conv(a: NDArray[np.float64], kernel: NDArray[np.float64]) -> NDArray[np.float64]:
+@njit(cache=True, nogil=True)
+def _closed_pockets(
+    cells: NDArray[np.uint8], free: int, unknown: int, r0: int, r1: int, c0: int, c1: int
+) -> NDArray[np.bool_]:  # pragma: no cover - compiled
+    """Which cells of the window ``[r0:r1, c0:c1]`` of ``cells`` are unknown and 4-connected, through
+    unknown cells, to no unknown cell that is on the edge of ``cells`` or 8-adjacent to a free cell.
+
+    Each search from the window stops at the first such cell, or at a cell already known to reach
+    one, so only pockets that are really closed (small, in practice) are explored whole.
+    """
+    rows, cols = cells.shape
+    state = np.zeros((rows, cols), np.int8)  # 0 unseen, 1 reaches the edge, 2 closed, 3 queued
+    queue = np.empty(rows * cols, np.int64)
+    for sr in range(r0, r1):
+        for sc in range(c0, c1):
+            if cells[sr, sc] != unknown or state[sr, sc] != 0:
+                continue
+            state[sr, sc] = 3
+            queue[0] = sr * cols + sc
+            n, head, reaches = 1, 0, False
+            while head < n and not reaches:
+                r, c = queue[head] // cols, queue[head] % cols
+                head += 1
+                if r == 0 or c == 0 or r == rows - 1 or c == cols - 1:
+                    reaches = True
+                    break
+                for dr in range(-1, 2):
+                    for dc in range(-1, 2):
+                        if cells[r + dr, c + dc] == free:
+                            reaches = True
+                for dr, dc in ((-1, 0), (1, 0), (0, -1), (0, 1)):
+                    rr, cc = r + dr, c + dc
+                    if cells[rr, cc] == unknown:
+                        if state[rr, cc] == 1:
+                            reaches = True
+                        elif state[rr, cc] == 0:
+                            state[rr, cc] = 3
+                            queue[n] = rr * cols + cc
+                            n += 1
+            mark = 1 if reaches else 2
+            for i in range(n):
+                state[queue[i] // cols, queue[i] % cols] = mark
+    return state[r0:r1, c0:c1] == 2
+
+
+def _conv(a: NDArray[np.float64], radius_cells: float) -> NDArray[np.float64]:
+    """``a`` convolved with :func:`_disk` of ``radius_cells`` ("same" size): the arithmetic of
+    ``scipy.signal.fftconvolve``, bit for bit, with the disk's spectrum computed once per size."""
+    r = int(math.ceil(radius_cells))
+    shape = (a.shape[0] + 2 * r, a.shape[1] + 2 * r)
+    fshape = (sp_fft.next_fast_len(shape[0], True), sp_fft.next_fast_len(shape[1], True))
+    full = sp_fft.irfftn(sp_fft.rfftn(a, fshape) * _disk_spectrum(radius_cells, fshape), fshape)
     # FFT round-off leaves tiny negatives where the input is 0.
-    return np.maximum(signal.fftconvolve(a, kernel, mode="same"), 0.0)
+    return np.maximum(full[r : r + a.shape[0], r : r + a.shape[1]], 0.0)
+
+
+@lru_cache(maxsize=32)
+def _disk_spectrum(radius_cells: float, fshape: tuple[int, int]) -> NDArray[np.complex128]:
+    spectrum: NDArray[np.complex128] = sp_fft.rfftn(_disk(radius_cells), fshape)
+    return spectrum
 
 
 DETECTION_TABLE_STEP_M: float = 0.01
@@ -190,11 +248,28 @@ class BeliefPlanner(Planner):
         c = self.config
         obs = decision.obs
         res = decision.resolution_m
-        lo, hi = window_with_disks(decision, list(obs.prior.k_m))  # the known area and every prior disk
-        window = (slice(lo[0], hi[0]), slice(lo[1], hi[1]))
-        cells = obs.internal.cells[window]
-        prior_cells = obs.prior.grid.cells[window]
-        rr, cc = np.mgrid[window]
+        # Unknown pockets are judged over the known area and every prior disk; the belief itself
+        # lives in the disks, so the rest is computed on their bounding box grown by the reach of
+        # the recognition kernel, with hypothesis blocks aligned as over the whole area.
+        lo, hi = window_with_disks(decision, list(obs.prior.k_m))
+        kernel = self.robot.recognition_radius_m / res
+        reach = int(math.ceil(kernel)) + 1
+        d_lo, d_hi = window_with_disks(decision, [max(k, res) for k in obs.prior.k_m], known=False)
+        block = max(1, int(round(c.block_m / res)))
+        sub_lo = lo + (np.maximum(d_lo - reach, lo) - lo) // block * block
+        sub_hi = np.maximum(np.minimum(d_hi + reach, hi), sub_lo)
+        sub = (slice(sub_lo[0], sub_hi[0]), slice(sub_lo[1], sub_hi[1]))
+        inner = (slice(sub_lo[0] - lo[0], sub_hi[0] - lo[0]), slice(sub_lo[1] - lo[1], sub_hi[1] - lo[1]))
+        whole = np.ascontiguousarray(obs.internal.cells[lo[0] : hi[0], lo[1] : hi[1]])
+        # Unknown cells at the mapped area's edge; pockets of unknown that touch none of them
+        # (nor the area's edge) are the insides of walls and furniture: no PVP there.
+        closed = _closed_pockets(whole, FREE, UNKNOWN, inner[0].start, inner[0].stop, inner[1].start, inner[1].stop)
+        ring = (slice(max(inner[0].start - 1, 0), inner[0].stop + 1), slice(max(inner[1].start - 1, 0), inner[1].stop + 1))
+        edge = (whole[ring] == UNKNOWN) & dilate_square(whole[ring] == FREE, 1)
+        edge = edge[inner[0].start - ring[0].start :, inner[1].start - ring[1].start :][: closed.shape[0], : closed.shape[1]]
+        cells = whole[inner]
+        prior_cells = obs.prior.grid.cells[sub]
+        rr, cc = np.mgrid[sub]
         xy = obs.internal.cell_to_world(np.stack([rr, cc], axis=-1))
         disk = np.zeros(cells.shape, dtype=bool)
         for (px, py), k in zip(obs.prior.predictions_xy, obs.prior.k_m, strict=True):
@@ -208,12 +283,7 @@ class BeliefPlanner(Planner):
             [blocked, known_free | (prior_cells == FREE), prior_cells == UNKNOWN],
             [0.0, 1.0, c.outside_weight], c.unknown_weight,
         ) * disk
-        # Unknown cells at the mapped area's edge; pockets of unknown that touch none of them
-        # (nor the window's edge) are the insides of walls and furniture: no PVP there.
-        edge = unknown & ndimage.binary_dilation(known_free, EIGHT_CONNECTED)
-        pockets, _ = ndimage.label(unknown)
-        open_ids = np.unique(np.concatenate([pockets[edge], pockets[0], pockets[-1], pockets[:, 0], pockets[:, -1]]))
-        weight[unknown & ~np.isin(pockets, open_ids[open_ids > 0])] = 0.0
+        weight[closed] = 0.0
         if self._initial_mass is None:
             self._initial_mass = float(weight.sum())
         # Negative information: a landmark seen from r metres without being detected or
@@ -222,26 +292,28 @@ class BeliefPlanner(Planner):
         # Only a PVP cell the robot has mapped is judged: its landmark must be one of the
         # obstacles around it, or lie in unknown space right at the mapped area's edge (deeper
         # unknown cells are inside walls, or beyond them).
-        kernel = _disk(self.robot.recognition_radius_m / res)
         holder = occupied | edge
-        unnoticed = holder * self.miss_probability(obs.view_distance_m[window])
+        unnoticed = holder * self.miss_probability(obs.view_distance_m[sub])
         n_holder = _conv(holder.astype(float), kernel)
         n_unnoticed = _conv(unnoticed, kernel)
         share = np.divide(n_unnoticed, n_holder, out=np.zeros_like(n_unnoticed), where=n_holder > 0.5)
         weight *= np.where(known_free, 1.0 - c.seen_discount * (1.0 - np.clip(share, 0.0, 1.0)), 1.0)
         self.evidence_mass = float(weight.sum())
         if self.score_fn is not None:
-            scores = self.score_fn(obs)[window]
+            # Scores are a few points: max-composite one disk per point instead of a
+            # maximum filter, from every point of the area whose disk reaches the belief.
+            blur = int(math.ceil(c.semantic_blur_m / res)) + 1
+            s_lo, s_hi = np.maximum(sub_lo - blur, lo), np.minimum(sub_hi + blur, hi)
+            scores = self.score_fn(obs)[s_lo[0] : s_hi[0], s_lo[1] : s_hi[1]]
             if scores.any():
-                # Scores are a few points: max-composite one disk per point instead of a
-                # full-window maximum filter.
                 blurred = np.zeros(scores.shape, dtype=np.uint8)
                 for rc in np.argwhere(scores > 0):
                     draw_disk(blurred, rc, c.semantic_blur_m / res, int(scores[rc[0], rc[1]]))
-                weight *= 1.0 + c.semantic_gain * blurred / 255.0
+                at = sub_lo - s_lo
+                weight *= 1.0 + c.semantic_gain * blurred[at[0] : at[0] + weight.shape[0], at[1] : at[1] + weight.shape[1]] / 255.0
         spread = np.divide(weight, n_unnoticed, out=np.zeros_like(weight), where=n_unnoticed > 0.5)
         self.target_belief = unnoticed * _conv(spread, kernel)
-        self.belief, self.belief_offset = weight, lo
+        self.belief, self.belief_offset = weight, sub_lo
         return weight
 
     def score_map(self, obs: Observation) -> NDArray[np.uint8] | None:
@@ -344,15 +416,19 @@ class BeliefPlanner(Planner):
         assert self.belief is not None and self.target_belief is not None
         c = self.config
         step = max(1, int(round(c.block_m / decision.resolution_m)))
-        dist = decision.field.distance_m
-        ok = (decision.cells == FREE) & np.isfinite(dist) & (dist >= c.min_move_m)
+        # A visit needs belief, so only the belief window, within the decision's, can hold one.
+        lo = np.maximum(self.belief_offset, decision.offset)
+        hi = np.minimum(self.belief_offset + self.belief.shape, decision.offset + decision.cells.shape)
+        (r0, c0), (r1, c1) = lo - decision.offset, np.maximum(hi, lo) - decision.offset
+        dist = decision.field.distance_m[r0:r1, c0:c1]
+        ok = (decision.cells[r0:r1, c0:c1] == FREE) & np.isfinite(dist) & (dist >= c.min_move_m)
         lattice = np.zeros_like(ok)
-        lattice[(np.arange(ok.shape[0]) + decision.offset[0]) % step == 0] = True
-        lattice[:, (np.arange(ok.shape[1]) + decision.offset[1]) % step != 0] = False
+        lattice[(np.arange(ok.shape[0]) + lo[0]) % step == 0] = True
+        lattice[:, (np.arange(ok.shape[1]) + lo[1]) % step != 0] = False
         local = np.argwhere(ok & lattice)
-        cells = decision.to_global(local)
+        cells = local + lo
         keep = self._at(self.belief, cells) > 0
-        keep &= self._at(_conv(self.target_belief, _disk(self.robot.recognition_radius_m / decision.resolution_m)), cells) > 0
+        keep &= self._at(_conv(self.target_belief, self.robot.recognition_radius_m / decision.resolution_m), cells) > 0
         if len(self._tried):
             d2 = ((cells[:, None, :] - self._tried[None, :, :]) ** 2).sum(-1).min(axis=1)
             keep &= d2 > c.tried_radius_cells**2

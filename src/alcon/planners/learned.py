@@ -44,12 +44,17 @@ class MonitorConfig:
     """Share of p_M in the blend."""
 
 
-def window_with_disks(decision: Decision, radii_m: list[float]) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
-    """Full-grid ``(lo, hi)`` cells of the decision's known window grown to hold a disk of each
-    radius around the matching predicted PVP, clipped to the grid."""
+def window_with_disks(
+    decision: Decision, radii_m: list[float], known: bool = True
+) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    """Full-grid ``(lo, hi)`` cells of the decision's known window (or, with ``known=False``, of
+    nothing) grown to hold a disk of each radius around the matching predicted PVP, clipped to
+    the grid."""
     obs = decision.obs
-    lo = decision.offset.copy()
-    hi = decision.offset + decision.cells.shape
+    if known:
+        lo, hi = decision.offset.copy(), decision.offset + decision.cells.shape
+    else:
+        lo, hi = np.array(obs.internal.shape, dtype=np.int64), np.zeros(2, dtype=np.int64)
     for xy, radius_m in zip(obs.prior.predictions_xy, radii_m, strict=True):
         c = obs.internal.world_to_cell(xy)
         r = int(math.ceil(radius_m / decision.resolution_m)) + 1

@@ -13,11 +13,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 from numpy.typing import NDArray
-from scipy import ndimage
 
 from alcon.world.grid import FREE, UNKNOWN
-from alcon.world.traversability import EIGHT_CONNECTED
 
 MIN_FRONTIER_SIZE_M: float = 0.5
 
@@ -49,6 +48,40 @@ def frontier_mask(cells: NDArray[np.uint8]) -> NDArray[np.bool_]:
     return np.equal(cells, FREE) & touches
 
 
+@njit(cache=True, nogil=True)
+def _groups(frontier: NDArray[np.bool_], cols: int) -> tuple[NDArray[np.int64], NDArray[np.int64]]:  # pragma: no cover - compiled
+    """8-connected groups of a flat mask with ``cols`` columns (cleared as it goes): the flat
+    indices group by group, each group in raster order and the groups in the order of their first
+    cell (as ``scipy.ndimage.label`` numbers them), and where each group starts, then the total."""
+    size = frontier.shape[0]
+    rows = size // cols
+    members = np.empty(np.count_nonzero(frontier), np.int64)
+    starts = [0]
+    n = 0
+    for seed in range(size):
+        if not frontier[seed]:
+            continue
+        frontier[seed] = False  # a cell is cleared when it joins a group
+        first = n
+        members[n] = seed
+        n += 1
+        head = first
+        while head < n:
+            v = members[head]
+            head += 1
+            r, c = v // cols, v % cols
+            for dr in range(-1, 2):
+                for dc in range(-1, 2):
+                    rr, cc = r + dr, c + dc
+                    if 0 <= rr < rows and 0 <= cc < cols and frontier[rr * cols + cc]:
+                        frontier[rr * cols + cc] = False
+                        members[n] = rr * cols + cc
+                        n += 1
+        members[first:n] = np.sort(members[first:n])
+        starts.append(n)
+    return members[:n], np.array(starts, np.int64)
+
+
 def find_frontiers(
     cells: NDArray[np.uint8],
     traversable: NDArray[np.bool_],
@@ -57,16 +90,14 @@ def find_frontiers(
     min_size_m: float = MIN_FRONTIER_SIZE_M,
 ) -> list[FrontierCluster]:
     """Reachable frontier clusters of an internal map; ``distance_m`` is the robot's geodesic field."""
-    labels, n = ndimage.label(frontier_mask(cells), structure=EIGHT_CONNECTED)
-    if n == 0:
+    if cells.size == 0:
         return []
-    idx = np.flatnonzero(labels)
-    lab = labels.ravel()[idx]
-    order = np.argsort(lab, kind="stable")
-    idx, lab = idx[order], lab[order]
-    rc = np.stack(np.unravel_index(idx, labels.shape), axis=-1)
-    dist = np.where(traversable.ravel()[idx], distance_m.ravel()[idx], np.inf)
-    splits = np.flatnonzero(np.diff(lab)) + 1
+    flat, starts = _groups(frontier_mask(cells).ravel(), cells.shape[1])
+    if len(flat) == 0:
+        return []
+    rc = np.stack(np.divmod(flat, cells.shape[1]), axis=-1)
+    dist = np.where(traversable.ravel()[flat], distance_m.ravel()[flat], np.inf)
+    splits = starts[1:-1]
     min_cells = min_size_m / resolution_m - 1e-9
     clusters = []
     for members, d in zip(np.split(rc, splits), np.split(dist, splits), strict=True):

@@ -36,7 +36,7 @@ def robot_footprint(radius_m: float, resolution_m: float) -> NDArray[np.bool_]:
     return inside
 
 
-def _dilate_square(mask: NDArray[np.bool_], half: int) -> NDArray[np.bool_]:
+def dilate_square(mask: NDArray[np.bool_], half: int) -> NDArray[np.bool_]:
     """Dilation by a (2·half + 1)² square, one cell shift at a time along each axis."""
     out: NDArray[np.bool_] = mask.copy()
     for axis in (0, 1):
@@ -67,7 +67,7 @@ def traversable_mask(
     rows, cols = np.nonzero(footprint)
     footprint = footprint[rows.min() : rows.max() + 1, cols.min() : cols.max() + 1]
     if footprint.all():  # a square (0.18 m at 0.1 m cells: 3 x 3): shifted ORs, ten times faster
-        near = _dilate_square(blocking, footprint.shape[0] // 2)
+        near = dilate_square(blocking, footprint.shape[0] // 2)
     else:
         near = np.asarray(ndimage.binary_dilation(blocking, structure=footprint), dtype=bool)
     return free & ~near
