@@ -389,7 +389,11 @@ class BeliefPlanner(Planner):
         cost_m = c.distance_weight * dist_m + c.cost_offset_m
         if not len(mass):
             return 1.0 / cost_m
-        straight_m = np.hypot(goals[:, None, 0] - centres[None, :, 0], goals[:, None, 1] - centres[None, :, 1]) * res
+        # sqrt of the exact sum of squares (offsets are multiples of half a cell): a third of
+        # hypot's cost, and the same value to within one ulp.
+        dr = goals[:, None, 0] - centres[None, :, 0]
+        dc = goals[:, None, 1] - centres[None, :, 1]
+        straight_m = np.sqrt(dr * dr + dc * dc) * res
         return (mass[None, :] / (cost_m[:, None] + straight_m)).sum(axis=1)
 
     def _frontier_candidates(self, decision: Decision) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
