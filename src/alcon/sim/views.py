@@ -42,6 +42,10 @@ knows. With unknown cells opaque it would miss cells whose ray passes a cell tha
 own reached (on 10 apartment ``nf`` episodes: 98.9% of cells agreed with the sensor, against 99.8%)."""
 
 
+VIEW_BLOCK_WIDTH: int = 128
+"""Views are derived on a block of the map whose width is a multiple of this many cells."""
+
+
 def opacity(cells: NDArray[np.uint8]) -> NDArray[np.bool_]:
     """The internal map's opacity for the derived rays (see :data:`UNKNOWN_BLOCKS`)."""
     opaque: NDArray[np.bool_] = cells != FREE if UNKNOWN_BLOCKS else cells == OCCUPIED
@@ -123,11 +127,22 @@ def record_views(
     on the internal map ``cells``."""
     if not views:
         return
-    padded = pad_opacity(opacity(cells), rays.pad)
+    # Only the block the rays can reach is read: the views' bounding box grown by the range,
+    # its width rounded up to a multiple of VIEW_BLOCK_WIDTH so that few ray layouts are built.
+    at = np.array([cell for cell, _ in views], dtype=np.int64)
+    n_rows, n_cols = cells.shape
+    r0, r1 = max(int(at[:, 0].min()) - rays.reach - 1, 0), min(int(at[:, 0].max()) + rays.reach + 2, n_rows)
+    c0, c1 = max(int(at[:, 1].min()) - rays.reach - 1, 0), min(int(at[:, 1].max()) + rays.reach + 2, n_cols)
+    width = min(n_cols, -(-(c1 - c0) // VIEW_BLOCK_WIDTH) * VIEW_BLOCK_WIDTH)
+    c0 = min(c0, n_cols - width)
+    block = cells[r0:r1, c0 : c0 + width]
+    distance_m = view_distance_m[r0:r1, c0 : c0 + width]  # a view: written in place
+    padded = pad_opacity(opacity(block), rays.pad)
     bearing = bearing_rays(rays, padded.shape[1])
-    known = cells != UNKNOWN
+    known = block != UNKNOWN
     p = rays.pad
-    for (r, c), yaw in views:
+    for (r_full, c_full), yaw in views:
+        r, c = r_full - r0, c_full - c0
         was = bool(padded[r + p, c + p])
         padded[r + p, c + p] = False  # the robot's own cell never blocks its view
         idx = bearing.visible(padded, (r, c), yaw)
@@ -135,9 +150,9 @@ def record_views(
         rows, cols = rays.offsets[idx, 0] + r, rays.offsets[idx, 1] + c
         keep = known[rows, cols]
         rows, cols = rows[keep], cols[keep]
-        view_distance_m[rows, cols] = np.minimum(view_distance_m[rows, cols], rays.distance_m[idx[keep]])
+        distance_m[rows, cols] = np.minimum(distance_m[rows, cols], rays.distance_m[idx[keep]])
         if known[r, c]:
-            view_distance_m[r, c] = 0.0
+            distance_m[r, c] = 0.0
 
 
 @lru_cache(maxsize=16)
