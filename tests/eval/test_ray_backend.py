@@ -29,12 +29,13 @@ def _rows(out):
 
 
 @pytest.mark.slow
-def test_ray_rows_equal_serial_rows(tmp_path):
+def test_ray_rows_equal_serial_rows(tmp_path, capsys):
     run = RunConfig(HOMES, 0)
     outs = {}
     for backend in ("serial", "ray"):
         outs[backend] = tmp_path / backend
-        run_benchmark(BenchmarkConfig(run, PLANNERS, 6, outs[backend], backend=backend, workers=2, progress=False))
+        run_benchmark(BenchmarkConfig(run, PLANNERS, 6, outs[backend], backend=backend, workers=2, progress=backend == "ray"))
+    assert "; Ray start-up " in capsys.readouterr().err  # the log line has it apart from the run
     serial, parallel = _rows(outs["serial"]), _rows(outs["ray"])
     assert len(serial) == 6 * len(PLANNERS)
     assert parallel == serial  # every column but the wall-clock decision_ms_median
@@ -68,9 +69,11 @@ def test_a_worker_error_arrives_as_one_alcon_error_and_ray_is_shut_down(tmp_path
 def test_an_initialised_ray_is_used_and_left_running():
     ray.init(num_cpus=1, include_dashboard=False)
     try:
-        results = list(run_ray(RunConfig(HOMES, 0), [(0, ("rf",)), (1, ("rf",))], 1, None))
+        startup: list[float] = []
+        results = list(run_ray(RunConfig(HOMES, 0), [(0, ("rf",)), (1, ("rf",))], 1, None, started=startup.append))
         assert sorted(e for e, _ in results) == [0, 1]
         assert all(len(rows) == 1 and rows[0].planner == "rf" for _, rows in results)
         assert ray.is_initialized()
+        assert len(startup) == 1 and 0.0 <= startup[0] < 1.0  # nothing to start: it was running
     finally:
         ray.shutdown()

@@ -15,11 +15,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from alcon.eval import runner
 from alcon.eval.rows import EpisodeRow
 from alcon.eval.runner import RunConfig, episode_spec, run_episode
 from alcon.eval.store import NAMES, EpisodeStore
 from alcon.planners.episode import Step
 from alcon.sim.episodes import EpisodeConfig
+from alcon.sim.scene import ByteLru, Scene
 from alcon.world.grid import FREE, OCCUPIED, Grid
 from alcon.world.loader import load_workspace
 from alcon.world.map_io import grid_to_rosmap, write_ros_map
@@ -205,3 +207,28 @@ def test_a_fine_map_runs_on_the_planning_grid_and_is_judged_on_its_own_cells(tmp
     ends: list[tuple[int, int]] = []
     row = run_episode(tight, spec, "rf", trace=lambda step: ends.append(step.sim.cell))
     assert row.success == 0 and row.dtg_m == pytest.approx((158 - (2 * ends[-1][1] + 1)) * 0.05)
+
+
+def test_scenes_are_cached_within_a_byte_budget(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    a = write_corridor(tmp_path)
+    b = tmp_path / "other.yaml"
+    b.write_text(a.read_text())
+    (tmp_path / "other.semantics.json").write_text((tmp_path / "corridor.semantics.json").read_text().replace("corridor", "other"))
+    # A corridor scene holds 17 748 bytes: the grid and mask (1200 each), int16 ids (2400) and the
+    # sensor's padded opacity (78 x 166); with its goal field (10 800) and region (2048), 30 596.
+    scenes: ByteLru[tuple[str, int | None], Scene] = ByteLru(2 * 17_748 + 1000, lambda s: s.nbytes)
+    monkeypatch.setattr(runner, "SCENES", scenes)
+    first = runner.scene_for(str(a), None)
+    assert first.nbytes == 17_748
+    assert runner.scene_for(str(b), None) is not first and len(scenes) == 2
+    first.goal_field([0])
+    assert runner.scene_for(str(a), None) is first and first.nbytes == 30_596
+    assert list(scenes) == [(str(a), None)]  # 30 596 + 17 748 > 36 496: the other scene went
+    assert scenes.nbytes == 30_596
+
+
+def test_an_episode_first_draws_the_workspace_it_is_on() -> None:
+    config = RunConfig(("procedural:0", "procedural:1", "procedural:2"), seed=2)
+    for e in range(4):
+        spec = episode_spec(config, e)
+        assert spec is not None and runner.first_workspace(config, e) == spec.workspace

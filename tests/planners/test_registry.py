@@ -65,3 +65,17 @@ def test_alcon_is_the_calibrated_rule_and_falls_back_to_linear_with_one_warning(
 
 def test_oracle_map_is_registered() -> None:
     assert "oracle-map" in PLANNER_NAMES and PLANNER_NAMES[-2:] == ("oracle", "oracle-map")
+
+
+def test_true_graphs_are_cached_within_a_byte_budget(monkeypatch: pytest.MonkeyPatch) -> None:
+    from alcon.planners import registry
+    from alcon.sim.scene import ByteLru
+
+    graphs = ByteLru(1, registry._true_graph_bytes)  # one byte: only the newest stays
+    monkeypatch.setattr(registry, "TRUE_GRAPHS", graphs)
+    grid, graph = registry.true_graph("procedural:0", None)
+    # A map's entry is its uint8 grid plus the graph's bool mask: 2 bytes a cell.
+    assert graphs.nbytes == 2 * grid.cells.size and graph.mask.shape == grid.shape
+    assert registry.true_graph("procedural:0", None)[1] is graph
+    registry.true_graph("procedural:1", None)
+    assert list(graphs) == [("procedural:1", None)]

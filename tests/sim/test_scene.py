@@ -14,8 +14,9 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+import alcon.sim.scene as scene_module
 from alcon.sim.episodes import EpisodeConfig, EpisodeSpec, TargetSpec, sample_episode
-from alcon.sim.scene import Scene
+from alcon.sim.scene import ByteLru, Scene
 from alcon.sim.simulation import Simulation
 from alcon.world.grid import FREE, OCCUPIED, Grid
 from alcon.world.workspace import Workspace, WorldObject
@@ -107,3 +108,66 @@ def test_recognition_is_judged_on_the_true_map(col: int, yaw: float, success: bo
     # 1.55 m and 1.65 m from the box's west face (x 5.0 m); facing away sees nothing of it.
     assert sim.success is success
     assert scene.truth.recognises(xy, yaw, np.array([0])) is success
+
+
+def test_a_byte_bounded_cache_drops_the_least_recently_used_entry() -> None:
+    cache: ByteLru[str, bytes] = ByteLru(10, len)
+    cache.put("a", b"aaaa")
+    cache.put("b", b"bbbb")
+    assert cache.get("a") == b"aaaa"  # a is now the most recently used: b goes first
+    cache.put("c", b"cccc")  # 12 bytes > 10
+    assert list(cache) == ["a", "c"] and cache.nbytes == 8
+    cache.put("d", b"d" * 25)  # larger than the budget: kept, alone
+    assert list(cache) == ["d"] and cache.nbytes == 25
+    assert cache.get("a") is None
+    assert cache.get_or_make("e", lambda: b"ee") == b"ee" and list(cache) == ["e"]
+
+
+def test_a_value_that_grew_counts_at_its_new_size() -> None:
+    grows = bytearray(b"xx")
+    cache: ByteLru[str, bytearray] = ByteLru(10, len)
+    cache.put("grows", grows)
+    cache.put("other", bytearray(b"yyyy"))
+    cache.get("grows")
+    grows.extend(b"x" * 6)  # 8 bytes now, in use since its last touch
+    cache.put("new", bytearray(b"z"))  # 8 + 4 + 1 > 10: the least recently used ("other") goes
+    assert list(cache) == ["grows", "new"] and cache.nbytes == 9
+
+
+def test_a_scene_reports_its_memory_by_part(corridor: Callable[..., Workspace]) -> None:
+    scene = Scene(corridor())
+    # 12 x 100 cells: the uint8 grid, the mask, int16 object ids, and the sensor's opacity padded by
+    # ceil(3.2 m / 0.1 m) + 1 = 33 cells on each side: 78 x 166 cells.
+    assert scene.sensor.rays.pad == 33 and scene.object_id.dtype == np.int16
+    assert scene.memory() == {"workspace": 1200, "traversable": 1200, "sensor": 78 * 166, "object_id": 2400,
+                              "object_cells": 0, "success_regions": 0, "goal_fields": 0}
+    region = scene.success_region(0)
+    scene.goal_field([0])
+    # The region is 8 rows x 16 columns of int64 cell pairs; a goal field is a float64 distance and an
+    # int8 step per cell; the graph is the mask itself.
+    assert region.shape == (128, 2)
+    memory = scene.memory()
+    assert (memory["success_regions"], memory["goal_fields"], memory["graph"]) == (128 * 16, 1200 * 9, 0)
+    assert scene.nbytes == 1200 + 1200 + 78 * 166 + 2400 + 128 * 16 + 1200 * 9
+    rooms = Scene(corridor(with_rooms=True)).memory()
+    assert rooms["workspace"] == 1200 + 4 * 1200  # plus the int32 room ids
+
+
+def test_a_fine_map_reports_the_planning_grid_and_the_truth_apart(fine: Scene) -> None:
+    memory = fine.memory()
+    assert memory["traversable"] == 1200 and memory["truth.traversable"] == 4 * 1200
+    assert memory["workspace"] == 1200 + 4 * 1200 and memory["truth.workspace"] == 4 * (1200 + 4 * 1200)
+
+
+def test_goal_fields_are_bounded_by_bytes(corridor: Callable[..., Workspace], monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(scene_module, "GOAL_FIELD_CACHE_BYTES", 2 * 1200 * 9)  # two fields of 10 800 bytes
+    scene = Scene(corridor())
+    first = scene.goal_field([0])
+    assert scene.goal_field([0]) is first  # cached
+    scene.goal_field([0, 0])  # another key (the same sources): two fields fit
+    assert scene.memory()["goal_fields"] == 2 * 1200 * 9
+    scene.goal_field([0, 0, 0])  # a third pushes out the least recently used, [0]
+    assert scene.memory()["goal_fields"] == 2 * 1200 * 9
+    again = scene.goal_field([0])  # made again, equal
+    assert again is not first and np.array_equal(again.distance_m, first.distance_m)
+    assert scene.goal_field([0, 0, 0]) is scene.goal_field([0, 0, 0])  # [0, 0] went this time

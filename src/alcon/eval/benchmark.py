@@ -4,6 +4,13 @@ Work is split by episode: a job samples episode ``i`` once and runs every reques
 it. Jobs run serially, in a process pool or as Ray tasks; the main process is the only writer of
 ``episodes.sqlite`` and commits each job's rows as it finishes, so a killed run loses at most
 the jobs in flight, and ``--resume`` runs only the (episode, planner) pairs that are missing.
+
+Jobs go out grouped by workspace (:func:`group_by_workspace`), so that a worker's byte-bounded
+scene cache (:data:`alcon.eval.runner.SCENE_CACHE_BYTES`) meets one map many times in a row rather
+than every map in turn; rows do not depend on the order (each episode has its own random
+streams, and the store reads rows back by episode and planner). The time a run took, with Ray's
+start-up apart, is printed after the progress bar (:class:`RunTiming`; not stored: the store and
+``summary.json`` hold only what the seed fixes, up to ``decision_ms_median``).
 """
 
 from __future__ import annotations
@@ -11,8 +18,10 @@ from __future__ import annotations
 import json
 import math
 import multiprocessing
+import sys
+import time
 import warnings
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -24,7 +33,7 @@ from alcon._io import atomic_write_text, ensure_writable_dir
 from alcon.errors import AlconError
 from alcon.eval.report import write_report
 from alcon.eval.rows import EpisodeRow
-from alcon.eval.runner import RunConfig, episode_spec, run_episode
+from alcon.eval.runner import RunConfig, episode_spec, first_workspace, run_episode
 from alcon.eval.store import EpisodeStore
 from alcon.eval.summary import CalibrationInfo, Summary, SummaryHeader, build_summary
 from alcon.learning.calibration import CalibrationWarning, calibration_or_fallback
@@ -55,6 +64,27 @@ class BenchmarkConfig:
     """Address of a running Ray cluster; None starts a local one."""
     progress: bool = True
     """Show a tqdm progress bar."""
+
+
+@dataclass(frozen=True)
+class RunTiming:
+    """Where a run's time went (wall clock), for the log line after the progress bar."""
+
+    backend: str
+    workers: int
+    jobs: int
+    """Jobs (episodes) run this time; a resumed run counts only its own."""
+    startup_s: float
+    """Connecting to or starting Ray (``ray.init``); 0 for the serial and process backends, whose
+    workers start within the run (a spawned process imports the package on its first job)."""
+    run_s: float
+    """Running the jobs and storing their rows, start-up excluded."""
+
+    def describe(self) -> str:
+        """One line for the log, e.g. ``40 episodes in 10.3 s (process, 2 workers)``."""
+        how = self.backend if self.backend == "serial" else f"{self.backend}, {self.workers} workers"
+        line = f"{self.jobs} episodes in {self.run_s:.1f} s ({how})"
+        return line + (f"; Ray start-up {self.startup_s:.1f} s before that" if self.backend == "ray" else "")
 
 
 def run_job(run: RunConfig, job: Job) -> tuple[int, list[EpisodeRow]]:
@@ -101,6 +131,16 @@ def _fingerprint(config: BenchmarkConfig) -> str:
     return json.dumps({"run": run, "planners": config.planners, "episodes": config.episodes}, sort_keys=True)
 
 
+def group_by_workspace(run: RunConfig, jobs: Sequence[Job]) -> list[Job]:
+    """``jobs`` with those of one workspace together, workspaces in order of their first episode
+    and episodes in order within each (an episode's workspace is its first draw,
+    :func:`~alcon.eval.runner.first_workspace`; nothing is opened)."""
+    groups: dict[str, list[Job]] = {}
+    for job in jobs:
+        groups.setdefault(first_workspace(run, job[0]), []).append(job)
+    return [job for group in groups.values() for job in group]
+
+
 def _serial(run: RunConfig, jobs: Sequence[Job]) -> Iterator[tuple[int, list[EpisodeRow]]]:
     for job in jobs:
         yield run_job(run, job)
@@ -131,6 +171,21 @@ def _jobs(config: BenchmarkConfig, store: EpisodeStore) -> list[Job]:
     return jobs
 
 
+def _backend(
+    config: BenchmarkConfig, jobs: Sequence[Job], started: Callable[[float], None]
+) -> Iterator[tuple[int, list[EpisodeRow]]]:
+    """The results of ``jobs`` on the configured backend; Ray tells ``started`` its start-up time."""
+    if config.backend == "serial":
+        return _serial(config.run, jobs)
+    if config.backend == "process":
+        return _process(config.run, jobs, config.workers)
+    if config.backend == "ray":
+        from alcon.eval.ray_backend import run_ray
+
+        return run_ray(config.run, jobs, config.workers, config.ray_address, started=started)
+    raise AlconError(f"unknown backend '{config.backend}'; choose serial, process or ray")
+
+
 def run_benchmark(config: BenchmarkConfig) -> Summary:
     """Run (or resume) the benchmark, write its outputs, and return the summary."""
     out = ensure_writable_dir(config.out)
@@ -146,19 +201,12 @@ def run_benchmark(config: BenchmarkConfig) -> Summary:
             store.set_meta("config", fingerprint)
         elif stored != fingerprint:
             raise AlconError("was written with other options; rerun with the same options or another --out", db_path)
-        jobs = _jobs(config, store)
+        jobs = group_by_workspace(config.run, _jobs(config, store))
         skipped = set(json.loads(store.get_meta("skipped") or "[]"))
-        if config.backend == "serial":
-            results = _serial(config.run, jobs)
-        elif config.backend == "process":
-            results = _process(config.run, jobs, config.workers)
-        elif config.backend == "ray":
-            from alcon.eval.ray_backend import run_ray
-
-            results = run_ray(config.run, jobs, config.workers, config.ray_address)
-        else:
-            raise AlconError(f"unknown backend '{config.backend}'; choose serial, process or ray")
+        startup: list[float] = []
+        results = _backend(config, jobs, startup.append)
         total = len(jobs)
+        t0 = time.perf_counter()
         # One transaction per finished job: a kill (even SIGKILL) loses only the jobs in flight.
         try:
             with tqdm(total=total, desc="episodes", unit="ep", disable=not config.progress or total == 0) as bar:
@@ -173,6 +221,11 @@ def run_benchmark(config: BenchmarkConfig) -> Summary:
             close = getattr(results, "close", None)
             if close is not None:  # stop a backend's workers now, not at garbage collection
                 close()
+        elapsed = time.perf_counter() - t0
+        timing = RunTiming(config.backend, 1 if config.backend == "serial" else config.workers, total,
+                           round(sum(startup), 3), round(elapsed - sum(startup), 3))
+        if config.progress and total:
+            print(timing.describe(), file=sys.stderr)
         rows = store.rows()
     finally:
         store.close()

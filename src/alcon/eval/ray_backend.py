@@ -3,6 +3,7 @@
 - **Cluster.** ``address=None`` starts a local Ray instance with ``num_cpus=workers`` (and shuts it
   down at the end); an address joins a running cluster, whose size decides the parallelism, and
   is left running. A Ray already initialised in this process is used as it is and left running.
+  The time ``ray.init`` took is handed to ``started`` (the benchmark logs it apart from the run).
 - **Work.** The :class:`~alcon.eval.runner.RunConfig` goes into the object store once
   (``ray.put``); each job is one task running :func:`alcon.eval.benchmark.run_job` on its
   reference (Ray resolves it to the value in the worker). At most ``2 × workers`` tasks are in
@@ -23,7 +24,8 @@ from __future__ import annotations
 
 import logging
 import os
-from collections.abc import Iterator, Sequence
+import time
+from collections.abc import Callable, Iterator, Sequence
 from typing import Any
 
 from alcon._extras import require
@@ -72,16 +74,21 @@ def cluster_cpus(ray: Any) -> int:
 
 
 def run_ray(
-    run: RunConfig, jobs: Sequence[Job], workers: int, address: str | None
+    run: RunConfig, jobs: Sequence[Job], workers: int, address: str | None,
+    started: Callable[[float], None] | None = None,
 ) -> Iterator[tuple[int, list[EpisodeRow]]]:
-    """Run ``jobs`` as Ray tasks; yield ``(episode, rows)`` in completion order."""
+    """Run ``jobs`` as Ray tasks; yield ``(episode, rows)`` in completion order. ``started`` is
+    told the seconds spent connecting to or starting Ray (0 when it was running in this process)."""
     if workers < 1:
         raise AlconError(f"--workers must be >= 1, got {workers}")
     jobs = list(jobs)
     if not jobs:
         return
     ray = require("ray", "ray")
-    started = _init(ray, workers, address)
+    t0 = time.perf_counter()
+    own = _init(ray, workers, address)
+    if started is not None:
+        started(time.perf_counter() - t0)
     pending: list[Any] = []
     try:
         remote = ray.remote(num_cpus=1, max_retries=0)(_task)
@@ -117,5 +124,5 @@ def run_ray(
                 ray.cancel(ref, force=True)
             except Exception:  # pragma: no cover - best effort on the way out
                 pass
-        if started:
+        if own:
             ray.shutdown()

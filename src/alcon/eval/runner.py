@@ -3,6 +3,8 @@
 Episode ``i`` of a benchmark is drawn from the stream ``default_rng([seed, i])``, so it is the
 same for every planner, backend and worker. Within a run, the simulator's noise and the planner
 each get their own stream, ``[seed, i, 1]`` and ``[seed, i, 2]``.
+
+Scenes are cached per process, bounded by bytes (:data:`SCENE_CACHE_BYTES`, :data:`SCENES`).
 """
 
 from __future__ import annotations
@@ -11,7 +13,6 @@ import statistics
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from functools import lru_cache
 
 import numpy as np
 
@@ -21,12 +22,21 @@ from alcon.planners.base import Planner
 from alcon.planners.episode import Trace, run_protocol
 from alcon.planners.registry import PlannerSource, make_planner
 from alcon.sim.episodes import EpisodeConfig, EpisodeSpec, sample_episode
-from alcon.sim.scene import Scene
+from alcon.sim.scene import ByteLru, Scene
 from alcon.sim.simulation import Simulation
 from alcon.world.catalog import open_workspace
 
 SAMPLE_ATTEMPTS: int = 50
 """Workspace draws per episode before the episode is skipped."""
+
+SCENE_CACHE_BYTES: int = 256 * 2**20
+"""Bytes of scenes a process keeps (:attr:`Scene.nbytes`, goal fields included), least recently
+used dropped first. A building floor's scene holds 0.3 to 42 MiB (a KTH floor of 2.4 M cells:
+21 MiB plus its goal field), all 21 shared floors about 230 MiB; a benchmark worker, whose
+interpreter, torch and models take about 430 MiB, then peaks under 1 GB."""
+
+SCENES: ByteLru[tuple[str, int | None], Scene] = ByteLru(SCENE_CACHE_BYTES, lambda scene: scene.nbytes)
+"""The process's scenes by (workspace, furnish seed); ``SCENES.nbytes`` is what they hold now."""
 
 
 @dataclass(frozen=True)
@@ -43,17 +53,27 @@ class RunConfig:
     """Seed of the furnish step for real maps; None turns furnishing off."""
 
 
-@lru_cache(maxsize=32)
 def scene_for(name: str, furnish_seed: int | None) -> Scene:
-    """Scenes are cached per process: a building floor takes seconds to prepare (about 0.2 GB each)."""
-    return Scene(open_workspace(name, furnish_seed))
+    """The scene of a workspace, from :data:`SCENES` (a building floor takes a second or more to
+    open and prepare)."""
+    return SCENES.get_or_make((name, furnish_seed), lambda: Scene(open_workspace(name, furnish_seed)))
+
+
+def _draw_workspace(config: RunConfig, rng: np.random.Generator) -> str:
+    return config.workspaces[int(rng.integers(len(config.workspaces)))]
+
+
+def first_workspace(config: RunConfig, episode: int) -> str:
+    """The workspace episode ``episode`` draws first: its own unless that map has no solvable
+    episode (:func:`episode_spec` then draws again). Cheap: nothing is opened."""
+    return _draw_workspace(config, np.random.default_rng([config.seed, episode]))
 
 
 def episode_spec(config: RunConfig, episode: int) -> EpisodeSpec | None:
     """Episode ``episode`` of the run: a deterministic draw of workspace, target and start."""
     rng = np.random.default_rng([config.seed, episode])
     for _ in range(SAMPLE_ATTEMPTS):
-        name = config.workspaces[int(rng.integers(len(config.workspaces)))]
+        name = _draw_workspace(config, rng)
         spec = sample_episode(scene_for(name, config.furnish_seed), config.episode, rng, episode, config.seed)
         if spec is not None:
             return spec

@@ -12,7 +12,7 @@ built, so the geometric ones run without the ``[semantic]`` and ``[learn]`` extr
 from __future__ import annotations
 
 from collections.abc import Callable
-from functools import lru_cache, partial
+from functools import partial
 from typing import Protocol
 
 from alcon.errors import AlconError
@@ -20,13 +20,16 @@ from alcon.learning.fusion import RULES
 from alcon.planners.base import Planner
 from alcon.planners.geometric import NearestFrontier, Oracle, OracleMap, OracleMapConfig, RandomFrontier
 from alcon.sim.episodes import EpisodeConfig, EpisodeSpec
+from alcon.sim.scene import ByteLru, array_bytes
 from alcon.world.geodesic import GridGraph
 from alcon.world.grid import Grid
 
 DEFAULT_FURNISH_SEED: int | None = 0
 """The furnish seed of a benchmark run unless told otherwise (``RunConfig.furnish_seed``)."""
-TRUE_GRAPHS_CACHED: int = 4
-"""True traversable graphs kept per process for ``oracle-map`` (a building floor's is tens of MB)."""
+TRUE_GRAPH_CACHE_BYTES: int = 64 * 2**20
+"""Bytes of true maps and graphs kept per process for ``oracle-map``, least recently used dropped
+first: a map's grid plus its graph (the traversable mask), 2 bytes a cell, about 5 MB for the
+largest KTH floor."""
 
 
 class PlannerFactory(Protocol):
@@ -47,15 +50,27 @@ def _oracle(*, truth: EpisodeSpec | None, episode: EpisodeConfig, furnish_seed: 
     return Oracle(truth)
 
 
-@lru_cache(maxsize=TRUE_GRAPHS_CACHED)
+def _true_graph_bytes(entry: tuple[Grid, GridGraph]) -> int:
+    grid, graph = entry
+    return int(grid.cells.nbytes) + array_bytes(graph)
+
+
+TRUE_GRAPHS: ByteLru[tuple[str, int | None], tuple[Grid, GridGraph]] = ByteLru(TRUE_GRAPH_CACHE_BYTES, _true_graph_bytes)
+"""The process's true maps and graphs by (workspace, furnish seed), for :func:`true_graph`."""
+
+
 def true_graph(workspace: str, furnish_seed: int | None) -> tuple[Grid, GridGraph]:
     """The true map of a workspace and the graph of its traversable cells, as the simulator's
-    scene has them (opened as the run opens it: :func:`~alcon.world.catalog.open_workspace`)."""
+    scene has them (opened as the run opens it: :func:`~alcon.world.catalog.open_workspace`);
+    cached in :data:`TRUE_GRAPHS`."""
     from alcon.sim.scene import Scene
     from alcon.world.catalog import open_workspace
 
-    scene = Scene(open_workspace(workspace, furnish_seed))
-    return scene.grid, scene.graph
+    def make() -> tuple[Grid, GridGraph]:
+        scene = Scene(open_workspace(workspace, furnish_seed))
+        return scene.grid, scene.graph
+
+    return TRUE_GRAPHS.get_or_make((workspace, furnish_seed), make)
 
 
 def _oracle_map(*, truth: EpisodeSpec | None, episode: EpisodeConfig, furnish_seed: int | None) -> Planner:

@@ -6,12 +6,22 @@ simulator senses, maps, detects and drives, exactly as a robot stack would hand 
 planner. Ground truth lives on the *true map* at its own resolution (:class:`GroundTruth`): the
 success regions, the geodesic distance to them (l and the distance to goal) and recognition of
 the target. For a map already at the planning resolution the two are one and the same objects.
+
+A scene is lean: its success regions and goal fields are computed per target when first asked
+for, the goal fields are kept in a cache bounded by bytes (:data:`GOAL_FIELD_CACHE_BYTES`), and
+:meth:`Scene.memory` says what it holds, by part, for the byte-bounded caches of scenes
+(:data:`alcon.eval.runner.SCENE_CACHE_BYTES`) and of true graphs (``oracle-map``). Goal fields
+stay float64: they give l and the distance to goal of every row (SPEC §5, §13), which float32
+would change.
 """
 
 from __future__ import annotations
 
+from collections import OrderedDict
+from collections.abc import Callable, Hashable, Iterator
 from dataclasses import replace
 from functools import cached_property
+from typing import Any, Generic, TypeVar
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -25,11 +35,140 @@ from alcon.world.resample import PLANNING_RESOLUTION_M, resample_grid, sample_ne
 from alcon.world.traversability import main_component, traversable_mask
 from alcon.world.workspace import Workspace
 
-GOAL_FIELD_CACHE: int = 16
-"""Goal fields kept per scene (each is one float per cell)."""
+GOAL_FIELD_CACHE_BYTES: int = 8 * 2**20
+"""Bytes of goal fields a scene keeps, the newest kept even when it alone is larger (a field is 9
+bytes a cell: a float64 distance and an int8 step; 21 MB on the largest KTH floor, 2.4 M cells).
+
+A benchmark job needs one field, its episode's: when it draws the episode and again for each
+planner's distance to goal. Another episode rarely has the same targets, so older fields are
+kept only while they are small (dozens of an apartment's), not at the cost of whole scenes."""
 
 GOAL_FIELD_LIMIT_M: float = 250.0
 """Geodesic search radius around goals: max start distance plus the path budget, with margin."""
+
+
+K = TypeVar("K", bound=Hashable)
+V = TypeVar("V")
+
+
+class ByteLru(Generic[K, V]):
+    """A least-recently-used cache bounded by bytes, not by count (issue 16).
+
+    A value may grow after it is stored (a scene fills its goal fields as episodes use it), so
+    ``size(value)`` is read again for the entry touched by :meth:`get` or :meth:`put` and for the
+    one touched before it (the one in use since), and for all in :attr:`nbytes`. Each touch then
+    drops the least recently used entries until the total fits ``budget_bytes``, but never the
+    newest: a value larger than the budget is kept, alone. Not thread-safe, like the scenes it holds.
+    """
+
+    def __init__(self, budget_bytes: int, size: Callable[[V], int]):
+        self.budget_bytes = int(budget_bytes)
+        self._size = size
+        self._items: OrderedDict[K, V] = OrderedDict()
+        self._bytes: dict[K, int] = {}
+        self._total = 0
+
+    def get(self, key: K) -> V | None:
+        """The value of ``key``, now the most recently used, or None."""
+        if key not in self._items:
+            return None
+        self._touch(key, self._newest())
+        return self._items[key]
+
+    def put(self, key: K, value: V) -> None:
+        """Store ``value`` as the most recently used, then trim to the budget."""
+        before = self._newest()
+        self._items[key] = value
+        self._touch(key, before)
+
+    def get_or_make(self, key: K, make: Callable[[], V]) -> V:
+        """The value of ``key``, made by ``make()`` and stored on a miss."""
+        value = self.get(key)
+        if value is None:
+            value = make()
+            self.put(key, value)
+        return value
+
+    @property
+    def nbytes(self) -> int:
+        """What the entries hold now (every size read again)."""
+        for key in self._items:
+            self._measure(key)
+        return self._total
+
+    def clear(self) -> None:
+        self._items.clear()
+        self._bytes.clear()
+        self._total = 0
+
+    def __len__(self) -> int:
+        return len(self._items)
+
+    def __contains__(self, key: object) -> bool:
+        return key in self._items
+
+    def __iter__(self) -> Iterator[K]:
+        """Keys, least recently used first."""
+        return iter(list(self._items))
+
+    def _measure(self, key: K) -> None:
+        size = int(self._size(self._items[key]))
+        self._total += size - self._bytes.get(key, 0)
+        self._bytes[key] = size
+
+    def _newest(self) -> K | None:
+        return next(reversed(self._items), None)
+
+    def _touch(self, key: K, before: K | None) -> None:
+        if before is not None and before != key:
+            self._measure(before)  # in use since it was touched: it may have grown
+        self._items.move_to_end(key)
+        self._measure(key)
+        while self._total > self.budget_bytes and len(self._items) > 1:
+            old, _ = self._items.popitem(last=False)
+            self._total -= self._bytes.pop(old)
+
+
+def array_bytes(obj: object) -> int:
+    """Bytes of the numpy arrays among ``obj``'s attributes (e.g. a :class:`GeodesicField`'s)."""
+    return sum(v.nbytes for v in vars(obj).values() if isinstance(v, np.ndarray))
+
+
+def _narrow_ids(ids: NDArray[np.int32]) -> NDArray[np.signedinteger[Any]]:
+    """Per-cell object ids (-1 for none) as int16 when they fit: half the bytes, the same values."""
+    return ids.astype(np.int16) if int(ids.max(initial=-1)) <= np.iinfo(np.int16).max else ids
+
+
+class _Parts:
+    """Bytes by part, each array counted once however many parts share it (or views of it)."""
+
+    def __init__(self) -> None:
+        self.parts: dict[str, int] = {}
+        self._seen: set[int] = set()
+
+    def add(self, part: str, *arrays: NDArray[Any] | None, extra: int = 0) -> None:
+        total = extra
+        for a in arrays:
+            if a is None:
+                continue
+            owner = a.base if isinstance(a.base, np.ndarray) else a
+            if id(owner) not in self._seen:
+                self._seen.add(id(owner))
+                total += owner.nbytes
+        self.parts[part] = self.parts.get(part, 0) + total
+
+    def add_grid(self, prefix: str, ws: Workspace, traversable: NDArray[np.bool_], sensor: FovSensor,
+                 object_id: NDArray[Any], graph: GridGraph | None) -> None:
+        """One grid's parts: the workspace's cells and room ids, the mask, the sensor's opacity
+        (padded by its rays' reach on each side, 1 byte a cell), the object ids, and what a built
+        graph holds beyond the mask."""
+        self.add(prefix + "workspace", ws.grid.cells, ws.room_ids)
+        self.add(prefix + "traversable", traversable)
+        rows, cols, pad = *ws.grid.shape, sensor.rays.pad
+        self.add(prefix + "sensor", extra=(rows + 2 * pad) * (cols + 2 * pad))
+        self.add(prefix + "object_id", object_id)
+        if graph is not None:
+            self.add(prefix + "graph", *(v for v in vars(graph).values() if isinstance(v, np.ndarray)))
 
 
 class GroundTruth:
@@ -41,16 +180,37 @@ class GroundTruth:
         self.robot = robot
         self.traversable: NDArray[np.bool_] = main_component(traversable_mask(workspace.grid, robot.radius_m))
         """Robot-centre cells of the main 8-connected component (SPEC §2)."""
-        self.opaque: NDArray[np.bool_] = workspace.grid.cells != FREE
         self.sensor = FovSensor(self.opaque, workspace.grid.resolution_m, robot.fov)
-        self.object_id: NDArray[np.int32] = workspace.object_id_map()
+        self.object_id: NDArray[np.signedinteger[Any]] = _narrow_ids(workspace.object_id_map())
+        """Per-cell object id, -1 for none (int16 while the ids fit)."""
         self._regions: dict[int, NDArray[np.int64]] = {}
-        self._goal_fields: dict[tuple[int, ...], GeodesicField] = {}
+        self._goal_fields: ByteLru[tuple[int, ...], GeodesicField] = ByteLru(GOAL_FIELD_CACHE_BYTES, array_bytes)
         self._object_cells: dict[int, NDArray[np.int64]] = {}
+
+    @property
+    def opaque(self) -> NDArray[np.bool_]:
+        """Cells that block sight: made when asked for, not held (the sensor holds its padded copy)."""
+        opaque: NDArray[np.bool_] = self.grid.cells != FREE
+        return opaque
 
     @cached_property
     def graph(self) -> GridGraph:
         return GridGraph.build(self.traversable, self.grid.resolution_m)
+
+    def memory(self) -> dict[str, int]:
+        """Bytes held, by part: the workspace's grid and room ids (shared with
+        :func:`~alcon.world.catalog.open_workspace`'s cache), the traversable mask, the sensor's
+        padded opacity, the object ids, object cells, success regions, goal fields, and what the
+        graph holds beyond the mask."""
+        return self._memory(_Parts()).parts
+
+    def _memory(self, parts: _Parts, prefix: str = "") -> _Parts:
+        graph = self.graph if "graph" in self.__dict__ else None
+        parts.add_grid(prefix, self.workspace, self.traversable, self.sensor, self.object_id, graph)
+        parts.add(prefix + "object_cells", *self._object_cells.values())
+        parts.add(prefix + "success_regions", *self._regions.values())
+        parts.add(prefix + "goal_fields", extra=self._goal_fields.nbytes)
+        return parts
 
     def object_cells(self, object_id: int) -> NDArray[np.int64]:
         """``(n, 2)`` cells the object owns in :attr:`object_id` (cached)."""
@@ -115,13 +275,13 @@ class GroundTruth:
         distance to goal; on a building floor it is the costliest single computation.
         """
         key = tuple(sorted(object_ids))
-        if key not in self._goal_fields:
+
+        def make() -> GeodesicField:
             regions = [self.success_region(i) for i in key]
             sources = np.concatenate(regions) if regions else np.zeros((0, 2), np.int64)
-            if len(self._goal_fields) >= GOAL_FIELD_CACHE:
-                self._goal_fields.pop(next(iter(self._goal_fields)))
-            self._goal_fields[key] = self.graph.field(sources, limit_m=GOAL_FIELD_LIMIT_M)
-        return self._goal_fields[key]
+            return self.graph.field(sources, limit_m=GOAL_FIELD_LIMIT_M)
+
+        return self._goal_fields.get_or_make(key, make)
 
     def recognises(self, world_xy: ArrayLike, yaw_rad: float, object_ids: NDArray[np.int64]) -> bool:
         """Whether a robot at ``world_xy`` facing ``yaw_rad`` sees a cell of any of ``object_ids``
@@ -161,20 +321,37 @@ class Scene:
         """Whether the planning grid is the true map itself (then every array below is the truth's)."""
         if self.same_grid:
             self.traversable: NDArray[np.bool_] = self.truth.traversable
-            self.opaque: NDArray[np.bool_] = self.truth.opaque
             self.sensor = self.truth.sensor
-            self.object_id: NDArray[np.int32] = self.truth.object_id
+            self.object_id: NDArray[np.signedinteger[Any]] = self.truth.object_id
         else:
             self.traversable = main_component(traversable_mask(self.grid, robot.radius_m))
-            self.opaque = self.grid.cells != FREE
             self.sensor = FovSensor(self.opaque, self.grid.resolution_m, robot.fov)
-            self.object_id = self.workspace.object_id_map()
-        """Robot-centre cells of the main 8-connected component of the planning grid (SPEC §2), its
-        opacity, the sensor on it and the per-cell object id."""
+            self.object_id = _narrow_ids(self.workspace.object_id_map())
+        """Robot-centre cells of the main 8-connected component of the planning grid (SPEC §2), the
+        sensor on it and the per-cell object id (-1 for none; int16 while the ids fit)."""
+
+    @property
+    def opaque(self) -> NDArray[np.bool_]:
+        """The planning grid's cells that block sight: made when asked for, not held."""
+        return self.truth.opaque if self.same_grid else self.grid.cells != FREE
 
     @cached_property
     def graph(self) -> GridGraph:
         return self.truth.graph if self.same_grid else GridGraph.build(self.traversable, self.grid.resolution_m)
+
+    def memory(self) -> dict[str, int]:
+        """Bytes held, by part (:meth:`GroundTruth.memory`); on another grid than the true map's,
+        the planning grid's parts and the truth's, prefixed ``truth.``. Shared arrays count once."""
+        parts = _Parts()
+        if not self.same_grid:
+            graph = self.graph if "graph" in self.__dict__ else None
+            parts.add_grid("", self.workspace, self.traversable, self.sensor, self.object_id, graph)
+        return self.truth._memory(parts, "" if self.same_grid else "truth.").parts
+
+    @property
+    def nbytes(self) -> int:
+        """Bytes held in all (:meth:`memory`): what a scene costs in a cache."""
+        return sum(self.memory().values())
 
     def success_region(self, object_id: int) -> NDArray[np.int64]:
         """The object's success region, in cells of the true map (:meth:`GroundTruth.success_region`)."""
