@@ -13,7 +13,7 @@ from alcon.eval.rows import EpisodeRow
 from alcon.sim.detection import Detection
 from alcon.sim.observation import Observation
 from alcon.sim.prior import Drift, Prior
-from alcon.sim.sensor import FovSensor
+from alcon.sim.sensor import FovSensor, fov_rays, pad_opacity
 from alcon.world.geodesic import GridGraph
 from alcon.world.grid import FREE, OCCUPIED, UNKNOWN, Grid
 from alcon.world.traversability import main_component, traversable_mask
@@ -109,6 +109,24 @@ def text_map() -> Callable[[Sequence[str]], NDArray[np.uint8]]:
 def make_observation() -> Callable[..., Observation]:
     """``make_observation(cells, robot, **kw)``: :func:`observation_of`."""
     return observation_of
+
+
+def rays_clear_at(opaque: NDArray[np.bool_], cell: tuple[int, int], offset: tuple[int, int]) -> tuple[bool, bool, bool]:
+    """Whether the sensor's rays (0.1 m cells) from ``cell`` to the cell at ``offset`` are clear: to
+    its centre, to the middle of its side across the row facing the robot, and across the column."""
+    rays = fov_rays(0.1)
+    padded = pad_opacity(opaque, rays.pad)
+    i = int(rays.index_of(np.array([offset]))[0])
+    base = (cell[0] + rays.pad) * padded.shape[1] + cell[1] + rays.pad
+    centre = rays.centre.blocked(padded, np.array([i]), base)
+    row_side, col_side = rays.sides.blocked(padded, np.array([i, i + len(rays.offsets)]), base)
+    return not centre[0], not row_side, not col_side
+
+
+@pytest.fixture(scope="session")
+def rays_clear() -> Callable[[NDArray[np.bool_], tuple[int, int], tuple[int, int]], tuple[bool, bool, bool]]:
+    """``rays_clear(opaque, cell, offset)``: :func:`rays_clear_at`."""
+    return rays_clear_at
 
 
 def corridor_workspace(with_rooms: bool = False) -> Workspace:

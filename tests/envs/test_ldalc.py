@@ -323,7 +323,7 @@ def replay(goals: list[Subgoal | None], episode: int) -> tuple[int, bool, bool, 
 
 @pytest.mark.parametrize(
     ("planner", "episode"),
-    [("rf", 0), ("rf", 2), ("nf", 1)],  # rf 0 runs out of path, rf 2 and nf 1 succeed
+    [("rf", 4), ("rf", 1), ("nf", 1)],  # rf 4 runs out of path, rf 1 and nf 1 succeed
 )
 def test_the_env_replays_a_benchmark_episode(planner, episode):
     row, goals = benchmark_subgoals(planner, episode)
@@ -332,7 +332,7 @@ def test_the_env_replays_a_benchmark_episode(planner, episode):
     assert steps == len(goals)
     assert (info["path_m"], info["decisions"], int(info["success"])) == (row.path_m, row.decisions, row.success)
     assert terminated == bool(row.success) and truncated == (not row.success)
-    assert (row.success, row.decisions) == {("rf", 0): (0, 29), ("rf", 2): (1, 10), ("nf", 1): (1, 22)}[(planner, episode)]
+    assert (row.success, row.decisions) == {("rf", 4): (0, 19), ("rf", 1): (1, 11), ("nf", 1): (1, 12)}[(planner, episode)]
 
 
 def test_a_benchmark_seed_alone_uses_the_envs_workspaces_and_episode_config():

@@ -66,12 +66,14 @@ def test_the_start_is_a_nine_view_scan(scene: Scene) -> None:
     assert s.in_warmup and not s.done
 
 
-def test_the_planner_decides_only_after_five_random_frontier_decisions(scene: Scene) -> None:
-    s = stepper(scene)
+def test_the_planner_decides_only_after_the_random_frontier_decisions(scene: Scene) -> None:
+    assert EpisodeConfig().rf_decisions == 5  # SPEC §4.9
+    # Two here: down the corridor, random frontiers reach the refrigerator in three decisions.
+    s = stepper(scene, rf_decisions=2)
     recorder = Recorder()
     calls: list[Step] = []
     s_times = run_protocol(s.sim, recorder, s.rng, trace=calls.append)
-    assert recorder.asked and recorder.asked[0] == 5
+    assert recorder.asked and recorder.asked[0] == 2
     assert len(s_times) == s.sim.decisions == len(calls) - 1 and calls[-1].final
     assert all(c.planner is recorder for c in calls)
 

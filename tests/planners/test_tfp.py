@@ -217,7 +217,7 @@ def test_full_episode_with_the_real_model(real: Similarity) -> None:
 
     planner = TrainingFreePlanner(similarity=real)
     config = runner.RunConfig(workspaces=("procedural:3",), seed=0)
-    spec = runner.episode_spec(config, 0)
+    spec = runner.episode_spec(config, 4)  # random frontiers alone take 11 decisions here: tfp decides
     assert spec is not None
     seen: list[tuple[int, int]] = []
     checked = 0

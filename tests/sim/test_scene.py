@@ -107,3 +107,48 @@ def test_recognition_is_judged_on_the_true_map(col: int, yaw: float, success: bo
     # 1.55 m and 1.65 m from the box's west face (x 5.0 m); facing away sees nothing of it.
     assert sim.success is success
     assert scene.truth.recognises(xy, yaw, np.array([0])) is success
+
+
+def closet_scene(flush_wall: bool = True, wall_in_front: bool = False) -> Scene:
+    """A 1.0 x 0.3 m closet on a 4 m square room of 0.1 m cells (issue 17's reproduction): rows
+    20..22, columns 5..14; its front (y = 2.0 m, row 19.5) continues as a wall over columns 15..30
+    (``flush_wall``); a wall over columns 1..25 of row 18 hides it from the room in front
+    (``wall_in_front``)."""
+    cells = np.full((40, 40), FREE, np.uint8)
+    cells[0, :] = cells[-1, :] = cells[:, 0] = cells[:, -1] = OCCUPIED
+    cells[20:23, 5:15] = OCCUPIED
+    if flush_wall:
+        cells[20:23, 15:31] = OCCUPIED
+    if wall_in_front:
+        cells[18, 1:26] = OCCUPIED
+    box = WorldObject(id=0, label="closet", center_xy=(1.0, 2.15), size_xy=(1.0, 0.3))
+    return Scene(Workspace(name="closet", grid=Grid.from_cells(cells, 0.1), objects=(box,)))
+
+
+def test_a_face_flush_with_a_wall_is_seen_at_grazing_incidence(rays_clear: Callable[..., tuple[bool, bool, bool]]) -> None:
+    flush, alone = closet_scene(), closet_scene(flush_wall=False)
+    region = {(int(r), int(c)) for r, c in flush.success_region(0)}
+    # 0.25 m in front of the face, 0.43 .. 0.70 m from the box: from (17, 18) the ray to the centre
+    # of the corner cell (20, 14) crosses row 19.5 at column 14.7, in the wall cell (20, 15), but
+    # the ray to the middle of its front side, (19.5, 14), stays in rows 17..19. Its incidence,
+    # atan(2.5 / 4), is 32°; from (17, 21) it is 20°.
+    assert {(17, 18), (17, 19), (17, 20), (17, 21)} <= region
+    assert rays_clear(flush.opaque, (17, 18), (3, -4)) == (False, True, False)
+    assert flush.sensor.line_of_sight(np.array([[17, 18]]), np.array([[20, 14]])).tolist() == [True]
+    # Wherever the robot fits beside the wall, the wall changes nothing.
+    assert region == {(int(r), int(c)) for r, c in alone.success_region(0) if flush.traversable[r, c]}
+    assert flush.truth.recognises(flush.grid.cell_to_world((17, 21)), math.atan2(3, -7), np.array([0]))  # facing (20, 14)
+
+
+def test_an_object_behind_a_wall_is_not_seen() -> None:
+    hidden = closet_scene(wall_in_front=True)
+    region = hidden.success_region(0)
+    assert len(region) and region[:, 0].min() > 18  # seen from beside it and behind it only
+    # A ray from the room in front (rows up to 17) must pass the wall's end (column 25.5) and reach
+    # the front side (row 19.5) by column 14.5: one row in 11 columns, so it would start more than
+    # 16 columns right of the wall's end, beyond the room.
+    room = np.argwhere(hidden.traversable[:18])
+    closet = hidden.truth.object_cells(0)
+    pairs = hidden.truth.sensor.line_of_sight(np.repeat(room, len(closet), axis=0), np.tile(closet, (len(room), 1)))
+    assert len(room) > 300 and not pairs.any()
+    assert not hidden.truth.recognises(hidden.grid.cell_to_world((16, 18)), math.pi / 2, np.array([0]))

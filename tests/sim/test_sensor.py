@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 import pytest
@@ -139,6 +140,44 @@ def test_a_wall_hides_the_room_behind_it() -> None:
     assert (50, 55) in as_set(cells)
 
 
+def test_a_wall_at_grazing_incidence_is_seen_and_hides_what_lies_behind_it(rays_clear: Callable[..., tuple[bool, bool, bool]]) -> None:
+    opaque = np.zeros((101, 101), dtype=bool)
+    opaque[55, :] = True  # a wall 0.5 m to the robot's left, along its heading
+    opaque[58:61, 60:90] = True  # a box behind the wall
+    sensor = FovSensor(opaque, RES)
+    seen = as_set(sensor.visible_cells(CENTRE, 0.0))
+    # Row 55 lies in the sector from column 64 (19.7° off the heading; column 63 is 21.0° off) to
+    # column 81 (3.14 m away), all of it under 20° of incidence. The ray to the centre of (55, 64)
+    # crosses row 54.5 at column 62.6, in the wall cell (55, 63); the ray to the middle of its
+    # near side, (54.5, 64), stays in rows 50..54.
+    assert {(55, c) for c in range(64, 82)} <= seen
+    assert (55, 63) not in seen and (55, 82) not in seen
+    assert max(r for r, _ in seen) == 55, "nothing behind the wall, opaque or free"
+    assert rays_clear(opaque, CENTRE, (5, 14)) == (False, True, False)  # centre, side across the row, across the column
+
+
+def test_a_free_cell_is_still_seen_only_through_its_centre() -> None:
+    """The sides count for opaque cells alone: free cells are seen exactly as before."""
+    opaque = np.zeros((101, 101), dtype=bool)
+    opaque[55, 51:] = True  # the wall of the test above from column 51, but for a gap at (55, 64)
+    opaque[55, 64] = False
+    seen = as_set(FovSensor(opaque, RES).visible_cells(CENTRE, 0.0))
+    assert (55, 64) not in seen  # its centre ray crosses (55, 63); the ray to its side would not
+    opaque[55, 64] = True
+    assert (55, 64) in as_set(FovSensor(opaque, RES).visible_cells(CENTRE, 0.0))
+
+
+def test_an_opaque_cell_behind_a_corner_touching_pair_is_not_seen() -> None:
+    rows, cols = np.mgrid[0:60, 0:60]
+    opaque = (rows + cols == 41) | (rows + cols == 42)  # a two-cell thick anti-diagonal wall
+    seen = as_set(FovSensor(opaque, RES).visible_cells((10, 10), math.pi / 4))
+    first = {c for c in sector_cells((10, 10), math.pi / 4) if sum(c) == 41}
+    assert len(first) == 8 and first <= seen
+    # A cell of the second layer could be seen only through its sides facing the robot, its
+    # lower and its left one, and both border the first layer.
+    assert max(r + c for r, c in seen) == 41
+
+
 def test_range_and_angle_are_configurable() -> None:
     sensor = FovSensor(np.zeros((61, 61), dtype=bool), RES, FovConfig(range_m=2.0, fov_deg=90.0))
     cells = sensor.visible_cells((30, 30), 0.3)
@@ -153,6 +192,9 @@ def test_a_diagonal_wall_blocks_sight() -> None:
     seen = sensor.visible_cells((10, 10), math.pi / 4)
     beyond = seen[(seen[:, 0] + seen[:, 1]) > 41]
     assert len(beyond) == 0, f"{len(beyond)} cells seen through the wall, e.g. {beyond[:3].tolist()}"
+    # A second wall behind it, its sides facing the robot free: the rays to them slip through too.
+    far = FovSensor(opaque | ((rows + cols) == 46), RES).visible_cells((10, 10), math.pi / 4)
+    assert as_set(far) == as_set(seen)
 
 
 def test_sees_any_agrees_with_visible_cells() -> None:
@@ -174,6 +216,7 @@ def test_rays_built_in_chunks_are_the_rays_built_at_once(monkeypatch: pytest.Mon
     monkeypatch.setattr(sensor_module, "RAY_CHUNK", 97)
     chunked = sensor_module.FovRays(0.1)
     assert whole.offsets.shape == (3208, 2)  # the 3209 lattice points within 32 cells, less the robot cell
-    for name in ("samples", "sides_a", "sides_b", "sample_counts", "slip_counts"):
-        assert np.array_equal(getattr(whole, name), getattr(chunked, name))
+    for table, parts in ((whole.centre, chunked.centre), (whole.sides, chunked.sides)):
+        for name in ("samples", "sides_a", "sides_b", "sample_counts", "slip_counts"):
+            assert np.array_equal(getattr(table, name), getattr(parts, name))
     assert sensor_module.fov_rays(0.1) is sensor_module.fov_rays(0.1)  # built once per process

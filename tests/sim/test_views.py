@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from alcon.sim.scene import Scene
-from alcon.sim.sensor import fov_rays
-from alcon.sim.views import ViewRecord, record_views
+from alcon.sim.sensor import fov_rays, pad_opacity
+from alcon.sim.views import ViewRecord, bearing_rays, record_views
 from alcon.world.grid import FREE, OCCUPIED, UNKNOWN, Grid
 from alcon.world.workspace import Workspace
 
@@ -113,3 +113,29 @@ def test_the_derivation_never_misses_a_cell_the_sensor_saw() -> None:
         d = np.hypot(cells[:, 0] - 30, cells[:, 1] - 30) * 0.1
         assert (record.view_distance_m[cells[:, 0], cells[:, 1]] <= d + 1e-12).all()
     assert np.isinf(record.view_distance_m[internal == UNKNOWN]).all()
+
+
+def test_bearing_runs_see_exactly_the_rays_of_the_sensor() -> None:
+    """The derivation's rays by bearing and :meth:`FovRays.visible` are one rule, opaque cells'
+    sides included, at every heading (the two runs across +-pi too)."""
+    rng = np.random.default_rng(3)
+    rays = fov_rays(0.1)
+    opaque = rng.random((61, 71)) < 0.06
+    opaque[20, 10:60] = True  # a long wall, seen at grazing incidence
+    padded = pad_opacity(opaque, rays.pad)
+    bearing = bearing_rays(rays, padded.shape[1])
+    for cell in [(30, 30), (22, 15), (5, 60)]:
+        padded[cell[0] + rays.pad, cell[1] + rays.pad] = False
+        for yaw in np.linspace(-math.pi, math.pi, 17):
+            want, _ = rays.visible(padded, cell, float(yaw))
+            assert np.array_equal(np.sort(bearing.visible(padded, cell, float(yaw))), np.sort(want)), (cell, yaw)
+
+
+def test_a_known_wall_at_grazing_incidence_is_recorded_and_hides_what_lies_behind_it() -> None:
+    cells = free_map()
+    cells[45, :] = OCCUPIED  # 0.5 m to the left of the heading: in the sector from column 54 to 71
+    cells[48:51, 50:70] = OCCUPIED  # a known box behind it
+    seen = one_view(cells, (40, 40))
+    assert np.isfinite(seen[45, 54:72]).all() and np.isinf(seen[45, 53]) and np.isinf(seen[45, 72])
+    assert seen[45, 54] == pytest.approx(math.hypot(5, 14) * 0.1)
+    assert np.isinf(seen[46:]).all()

@@ -62,9 +62,11 @@ class GroundTruth:
         """``(n, 2)`` traversable cells within the recognition radius of the object box that see one of its cells.
 
         Line of sight uses the sensor's own rays, so a robot standing in the region and facing
-        the object recognises it (SPEC §5). Only the object's rim cells need testing: a ray to an
-        inner cell crosses the rim first. Each candidate is tried against its nearest rim cell
-        first, and only the few that do not see it against the others.
+        the object recognises it (SPEC §5). Only the object's rim cells, those with a free
+        4-neighbour, need testing: a ray enters a cell from a 4-neighbour or slips in between two,
+        so it reaches no other cell (inner cells, and faces against a wall or another object).
+        Each candidate is tried against its nearest rim cell first, and only the few that do not
+        see it against the others.
         """
         if object_id in self._regions:
             return self._regions[object_id]
@@ -81,12 +83,12 @@ class GroundTruth:
         cand = cand[obj.distance_m(frame.cell_to_world(cand)) <= radius_m]
         own = self.object_id == object_id
         cells = np.argwhere(own[max(r0 - 1, 0) : r1 + 2, max(c0 - 1, 0) : c1 + 2]) + (max(r0 - 1, 0), max(c0 - 1, 0))
-        padded = np.pad(own, 1)
-        inner = (
+        padded = np.pad(self.opaque, 1, constant_values=True)
+        enclosed = (
             padded[cells[:, 0], cells[:, 1] + 1] & padded[cells[:, 0] + 2, cells[:, 1] + 1]
             & padded[cells[:, 0] + 1, cells[:, 1]] & padded[cells[:, 0] + 1, cells[:, 1] + 2]
         )
-        rim = cells[~inner]
+        rim = cells[~enclosed]
         if len(cand) and len(rim):
             seen = self._sees_rim(cand, rim)
             cand = cand[seen]

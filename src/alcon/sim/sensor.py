@@ -1,12 +1,14 @@
 """The robot's field of view: a 3.2 m, 40 degree sector with line of sight (SPEC §3, paper).
 
 The robot stands at a cell centre. Every cell whose centre lies inside the sector is tested for
-line of sight by sampling the segment from the robot to that centre every quarter cell: it is
-visible when no *earlier* sample falls in an opaque cell. Opaque cells themselves are visible,
-so walls and solid objects are seen but hide what lies behind them. The ray samples depend only
-on the cell offset, so they are computed once per cell size (:func:`fov_rays`) and reused for
-every pose and every grid: the simulator's sensor on the ground truth, and the robot's own
-account of what it has seen on its internal map (:mod:`alcon.sim.views`).
+line of sight by sampling rays from the robot every quarter cell; a ray is clear when no sample
+before it enters the cell falls in an opaque cell, nor slips between two corner-touching opaque
+cells. A cell is seen when the ray to its centre is clear, and an opaque cell also when the ray to
+the middle of one of its sides that face the robot is: so walls and solid objects are seen, even
+a face flush with a wall at grazing incidence, but hide what lies behind them. The ray samples
+depend only on the cell offset, so they are computed once per cell size (:func:`fov_rays`) and
+reused for every pose and every grid: the simulator's sensor on the ground truth, and the robot's
+own account of what it has seen on its internal map (:mod:`alcon.sim.views`).
 """
 
 from __future__ import annotations
@@ -35,33 +37,105 @@ RAY_CHUNK: int = 2048
 """Rays built at a time: bounds the memory of the ray tables' construction on fine grids."""
 
 
-def _compact(cells: NDArray[np.int16], keep: NDArray[np.bool_], width: int) -> NDArray[np.int16]:
-    """Per ray, the kept samples in order, padded with the robot's own cell (0, 0) to ``width``."""
-    out = np.zeros((cells.shape[0], width, 2), dtype=np.int16)
+def _compact(cells: NDArray[np.int16], keep: NDArray[np.bool_]) -> NDArray[np.int16]:
+    """Per ray, the kept samples in order, padded with the robot's own cell (0, 0)."""
+    out = np.zeros((cells.shape[0], max(1, int(keep.sum(axis=1).max(initial=0))), 2), dtype=np.int16)
     rows, cols = np.nonzero(keep)
     pos = (np.cumsum(keep, axis=1) - 1)[rows, cols]
     out[rows, pos] = cells[rows, cols]
     return out
 
 
-def _ray_samples(offsets: NDArray[np.int64], n_samples: int) -> tuple[NDArray[np.int16], NDArray[np.bool_],
-                                                                      NDArray[np.int16], NDArray[np.int16], NDArray[np.bool_]]:
-    """Sample cells of the rays to ``offsets`` (the end cell replaced by the robot's own cell), which
-    of them differ from the one before, and the two side cells of each diagonal slip."""
+def _widen(parts: list[NDArray[np.int16]]) -> NDArray[np.int16]:
+    """Chunks of :func:`_compact` rows, padded with the robot's own cell to the widest."""
+    width = max(p.shape[1] for p in parts)
+    return np.concatenate([np.pad(p, ((0, 0), (0, width - p.shape[1]), (0, 0))) for p in parts])
+
+
+def _ray_samples(ends: NDArray[np.float64], offsets: NDArray[np.int64], n_samples: int) -> tuple[
+        NDArray[np.int16], NDArray[np.bool_], NDArray[np.int16], NDArray[np.int16], NDArray[np.bool_]]:
+    """Sample cells of the rays to the points ``ends`` of the cells ``offsets`` (samples in the end
+    cell replaced by the robot's own cell), which of them differ from the one before, and the two
+    side cells of each diagonal slip."""
     t = (np.arange(1, n_samples + 1) / (n_samples + 1))[None, :, None]
-    points = offsets[:, None, :] * t
+    points = ends[:, None, :] * t
     sample_cells = np.floor(points + 0.5).astype(np.int16)
+    rows, cols = sample_cells[..., 0], sample_cells[..., 1]  # views: they follow the end cell's reset
     # Where consecutive samples change row and column at once, the ray slips between two
     # corner-touching cells: it is blocked if both are opaque (a one-cell diagonal wall).
-    prev = np.concatenate([np.zeros_like(sample_cells[:, :1]), sample_cells[:, :-1]], axis=1)
-    diagonal = (prev != sample_cells).all(axis=-1)
-    side_a = np.stack([prev[..., 0], sample_cells[..., 1]], axis=-1)
-    side_b = np.stack([sample_cells[..., 0], prev[..., 1]], axis=-1)
-    is_end = (sample_cells == offsets[:, None, :]).all(axis=-1)
+    # (Component by component: reductions over an axis of two are slow.)
+    prev_r = np.concatenate([np.zeros_like(rows[:, :1]), rows[:, :-1]], axis=1)
+    prev_c = np.concatenate([np.zeros_like(cols[:, :1]), cols[:, :-1]], axis=1)
+    diagonal = (prev_r != rows) & (prev_c != cols)
+    side_a = np.stack([prev_r, cols], axis=-1)
+    side_b = np.stack([rows, prev_c], axis=-1)
+    is_end = (rows == offsets[:, None, 0]) & (cols == offsets[:, None, 1])
     sample_cells[is_end] = 0  # the end cell itself may be opaque: it is what is seen
     changes = np.ones(sample_cells.shape[:2], dtype=bool)
-    changes[:, 1:] = (sample_cells[:, 1:] != sample_cells[:, :-1]).any(axis=-1)
+    changes[:, 1:] = (rows[:, 1:] != rows[:, :-1]) | (cols[:, 1:] != cols[:, :-1])
     return sample_cells, changes, side_a, side_b, diagonal
+
+
+@dataclass(frozen=True, eq=False)
+class RayTable:
+    """One ray per offset of :class:`FovRays`, from the robot's cell centre to one point of the
+    offset's cell: the cells it crosses before it enters that cell, and where it slips diagonally."""
+
+    samples: NDArray[np.int16]
+    """``(n, w, 2)`` per ray, the cells it crosses before its end cell, in order (the first is the
+    robot's own), padded with the robot's own cell."""
+    sample_counts: NDArray[np.int64]
+    """How many of each ray's row of ``samples`` are its own."""
+    sides_a: NDArray[np.int16]
+    sides_b: NDArray[np.int16]
+    """``(n, s, 2)`` each: per ray, the two cells beside each diagonal slip, padded with the robot's own cell."""
+    slip_counts: NDArray[np.int64]
+    """How many of each ray's rows of ``sides_a`` / ``sides_b`` are its own."""
+
+    @classmethod
+    def build(cls, ends: NDArray[np.float64], offsets: NDArray[np.int64], n_samples: int) -> RayTable:
+        """The rays to the points ``ends`` (in cells, ``(n, 2)``) of the cells ``offsets``."""
+        samples, sample_counts, sides_a, sides_b, slip_counts = [], [], [], [], []
+        for i in range(0, max(len(offsets), 1), RAY_CHUNK):
+            # Compacted chunk by chunk, so that only one chunk's full samples are held at a time.
+            cells, changes, side_a, side_b, slips = _ray_samples(ends[i : i + RAY_CHUNK], offsets[i : i + RAY_CHUNK], n_samples)
+            samples.append(_compact(cells, changes))
+            sample_counts.append(changes.sum(axis=1))
+            sides_a.append(_compact(side_a, slips))
+            sides_b.append(_compact(side_b, slips))
+            slip_counts.append(slips.sum(axis=1))
+        return cls(
+            samples=_widen(samples),
+            sample_counts=np.concatenate(sample_counts).astype(np.int64),
+            sides_a=_widen(sides_a),
+            sides_b=_widen(sides_b),
+            slip_counts=np.concatenate(slip_counts).astype(np.int64),
+        )
+
+    def blocked(self, padded: NDArray[np.bool_], idx: NDArray[np.int64], base: int | NDArray[np.int64]) -> NDArray[np.bool_]:
+        """Whether each ray ``idx[k]`` meets an opaque cell of ``padded`` before its end cell, from
+        the padded cell(s) at ``base`` in ``padded.ravel()`` (one, or one per ray)."""
+        samples, sides_a, sides_b = _flat_table(self, padded.shape[1], padded.size)
+        flat = padded.ravel()
+        at = int(base) if np.ndim(base) == 0 else np.asarray(base).astype(samples.dtype)[:, None]
+        through = flat[samples[idx] + at].any(axis=1)
+        between = (flat[sides_a[idx] + at] & flat[sides_b[idx] + at]).any(axis=1)
+        blocked: NDArray[np.bool_] = np.logical_or(through, between)
+        return blocked
+
+
+def _flat(cells: NDArray[np.integer], width: int, size: int) -> NDArray[np.signedinteger]:
+    """Cell offsets ``(..., 2)`` as offsets into a flattened grid ``width`` wide, of ``size`` cells."""
+    out: NDArray[np.signedinteger] = cells[..., 0].astype(np.int32 if size < 2**31 else np.int64) * width + cells[..., 1]
+    return out
+
+
+@lru_cache(maxsize=8)
+def _flat_table(table: RayTable, width: int, size: int) -> tuple[NDArray[np.signedinteger], ...]:
+    """``table``'s samples and slip sides as flat offsets, built once per grid width: one gather
+    per lookup instead of two index arrays, some eight times faster. A few widths are kept, those
+    of the grids of one scene (at 0.1 m, 2.7 MB a width for both tables)."""
+    return tuple(_flat(t, width, size) for t in (table.samples, table.sides_a, table.sides_b))
 
 
 class FovRays:
@@ -82,21 +156,20 @@ class FovRays:
         """Bearing of each offset (rad, 0 toward +col)."""
         self.distance_m: NDArray[np.float64] = np.hypot(self.offsets[:, 0], self.offsets[:, 1]) * resolution_m
         """Distance from the robot's cell centre to each offset's centre."""
-        # Samples strictly between the robot and the cell: t in (0, 1), excluding the end cell.
+        # Samples strictly between the robot and the ray's end: t in (0, 1).
         n_samples = config.samples_per_cell * (reach + 1)
-        chunks = [_ray_samples(self.offsets[i : i + RAY_CHUNK], n_samples) for i in range(0, max(len(self.offsets), 1), RAY_CHUNK)]
-        width = max([1, *(int(c[1].sum(axis=1).max(initial=0)) for c in chunks)])
-        side_width = max([1, *(int(c[4].sum(axis=1).max(initial=0)) for c in chunks)])
-        self.samples: NDArray[np.int16] = np.concatenate([_compact(c[0], c[1], width) for c in chunks])
-        """``(n, w, 2)`` per ray, the cells it crosses before its end, in order (the first is the
-        robot's own), padded with the robot's own cell."""
-        self.sample_counts: NDArray[np.int64] = np.concatenate([c[1].sum(axis=1) for c in chunks]).astype(np.int64)
-        """How many of each ray's row of ``samples`` are its own."""
-        self.sides_a: NDArray[np.int16] = np.concatenate([_compact(c[2], c[4], side_width) for c in chunks])
-        self.sides_b: NDArray[np.int16] = np.concatenate([_compact(c[3], c[4], side_width) for c in chunks])
-        """``(n, s, 2)`` each: per ray, the two cells beside each diagonal slip, padded with the robot's own cell."""
-        self.slip_counts: NDArray[np.int64] = np.concatenate([c[4].sum(axis=1) for c in chunks]).astype(np.int64)
-        """How many of each ray's rows of ``sides_a`` / ``sides_b`` are its own."""
+        centres = self.offsets.astype(np.float64)
+        self.centre = RayTable.build(centres, self.offsets, n_samples)
+        """The ray to each offset's centre."""
+        # Per offset, the middle of its side half a row nearer the robot, then of the one half a
+        # column nearer; on the robot's own row (column) there is none, and the centre stands in.
+        toward = np.concatenate([np.sign(self.offsets) * [1, 0], np.sign(self.offsets) * [0, 1]])
+        self.sides = RayTable.build(np.tile(centres, (2, 1)) - 0.5 * toward, np.tile(self.offsets, (2, 1)), n_samples)
+        """The rays to the middle of each offset's two sides facing the robot (ray ``i`` and
+        ``n + i`` for offset ``i``), which reach an opaque cell flush with its neighbours however
+        shallow the incidence: the ray to its centre enters through a neighbour under 45 degrees."""
+        self.across: NDArray[np.int64] = np.tile(self.offsets, (2, 1)) - toward
+        """``(2n, 2)`` the cell across each of those sides: the ray's last cell, so it must be clear."""
         self.reach = reach
         self._offset_index = np.full((2 * reach + 1, 2 * reach + 1), -1, dtype=np.int64)
         self._offset_index[self.offsets[:, 0] + reach, self.offsets[:, 1] + reach] = np.arange(len(self.offsets))
@@ -119,15 +192,29 @@ class FovRays:
 
     def blocked(self, padded: NDArray[np.bool_], idx: NDArray[np.int64],
                 r0: int | NDArray[np.int64], c0: int | NDArray[np.int64]) -> NDArray[np.bool_]:
-        """Whether the rays ``idx`` from padded cell(s) ``(r0, c0)`` hit an opaque cell of ``padded``."""
-        def opaque(cells: NDArray[np.int16]) -> NDArray[np.bool_]:
-            hit: NDArray[np.bool_] = padded[cells[..., 0] + r0, cells[..., 1] + c0]
-            return hit
+        """Whether the cells of offsets ``idx`` from padded cell(s) ``(r0, c0)`` go unseen on the
+        opacity ``padded``: the ray to the centre is blocked, and for an opaque cell the rays to its
+        sides facing the robot are too (the module's rule, SPEC §3)."""
+        base = np.asarray(r0, dtype=np.int64) * padded.shape[1] + np.asarray(c0, dtype=np.int64)
+        return self.retry_sides(padded, idx, base, self.centre.blocked(padded, idx, base))
 
-        through = opaque(self.samples[idx]).any(axis=1)
-        between = (opaque(self.sides_a[idx]) & opaque(self.sides_b[idx])).any(axis=1)
-        blocked: NDArray[np.bool_] = np.logical_or(through, between)
-        return blocked
+    def retry_sides(self, padded: NDArray[np.bool_], idx: NDArray[np.int64], base: int | NDArray[np.int64],
+                    centre_blocked: NDArray[np.bool_]) -> NDArray[np.bool_]:
+        """:meth:`blocked` from the centre rays' answer ``centre_blocked`` (``base`` as in
+        :meth:`RayTable.blocked`): only the opaque cells those miss are tried through their sides."""
+        flat = padded.ravel()
+        ends, across = _flat_ends(self, padded.shape[1], padded.size)
+        one = np.ndim(base) == 0
+        retry = np.flatnonzero(centre_blocked & flat[ends[idx] + base])
+        if not len(retry):
+            return centre_blocked
+        # Cheap first: most of those lie inside walls, their sides against other opaque cells.
+        rays, which = np.concatenate([idx[retry], idx[retry] + len(self.offsets)]), np.concatenate([retry, retry])
+        open_ = ~flat[across[rays] + (base if one else np.asarray(base)[which])]
+        rays, which = rays[open_], which[open_]
+        out: NDArray[np.bool_] = centre_blocked.copy()
+        out[which[~self.sides.blocked(padded, rays, base if one else np.asarray(base)[which])]] = False
+        return out
 
     def visible(self, padded: NDArray[np.bool_], cell: tuple[int, int], yaw_rad: float) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
         """Rays seen from ``cell`` (unpadded) facing ``yaw_rad`` on the padded opacity, and their cells
@@ -141,6 +228,12 @@ class FovRays:
         inside = (seen[:, 0] >= p) & (seen[:, 0] < rows - p) & (seen[:, 1] >= p) & (seen[:, 1] < cols - p)
         cells: NDArray[np.int64] = seen[inside] - p
         return seen_idx[inside], cells
+
+
+@lru_cache(maxsize=8)
+def _flat_ends(rays: FovRays, width: int, size: int) -> tuple[NDArray[np.signedinteger], NDArray[np.signedinteger]]:
+    """``rays``' offsets and the cells across their sides as flat offsets, built once per grid width."""
+    return _flat(rays.offsets, width, size), _flat(rays.across, width, size)
 
 
 @lru_cache(maxsize=8)
@@ -173,7 +266,7 @@ class FovSensor:
         out = np.zeros(len(d), dtype=bool)
         if ok.any():
             base = np.asarray(from_cells, dtype=np.int64)[ok] + self.rays.pad
-            out[ok] = ~self.rays.blocked(self._opaque, idx[ok], base[:, None, 0], base[:, None, 1])
+            out[ok] = ~self.rays.blocked(self._opaque, idx[ok], base[:, 0], base[:, 1])
         return out
 
     def visible_cells(self, cell: tuple[int, int], yaw_rad: float) -> NDArray[np.int64]:

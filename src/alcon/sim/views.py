@@ -18,8 +18,8 @@ what the map learned later (a wall seen from beyond) hides what a view could not
 planner that never reads them (all but ``alcon+``) pays nothing.
 
 This is a derivation, not the simulator's sensor: a known cell the sensor did not see because an
-obstacle the map has not mapped yet stood in the way counts as seen. On 10 apartment ``nf``
-episodes, 99.8% of the recorded cells had the sensor's own distance (99.2% of obstacle cells).
+obstacle the map has not mapped yet stood in the way counts as seen. On the first 10 apartment
+``nf`` episodes of seed 3, every one of the 24 200 recorded cells had the sensor's own distance.
 """
 
 from __future__ import annotations
@@ -39,7 +39,7 @@ UNKNOWN_BLOCKS: bool = False
 saw had a clear ray on the ground truth, so no known obstacle lies on it; with unknown cells
 transparent the derivation never misses a cell the sensor saw, and it keeps only cells the map
 knows. With unknown cells opaque it would miss cells whose ray passes a cell that no view of its
-own reached (on 10 apartment ``nf`` episodes: 98.9% of cells agreed with the sensor, against 99.8%)."""
+own reached (on the same 10 episodes: 99.4% of cells agreed with the sensor, against 100%)."""
 
 
 def opacity(cells: NDArray[np.uint8]) -> NDArray[np.bool_]:
@@ -49,10 +49,11 @@ def opacity(cells: NDArray[np.uint8]) -> NDArray[np.bool_]:
 
 
 class BearingRays:
-    """The camera's rays (:class:`~alcon.sim.sensor.FovRays`) sorted by bearing, their crossed cells
-    and diagonal slips stored back to back as flat offsets into a padded grid of one width: the rays
-    of a view are one or two runs of this order, and only the cells they cross are read. Exactly the
-    rays of :meth:`FovRays.visible <alcon.sim.sensor.FovRays.visible>`, faster."""
+    """The camera's rays (:class:`~alcon.sim.sensor.FovRays`) sorted by bearing, the crossed cells
+    and diagonal slips of their centre rays stored back to back as flat offsets into a padded grid
+    of one width: the rays of a view are one or two runs of this order, and only the cells they
+    cross are read. Exactly the rays of :meth:`FovRays.visible <alcon.sim.sensor.FovRays.visible>`,
+    faster."""
 
     def __init__(self, rays: FovRays, width: int):
         self.rays = rays
@@ -72,19 +73,22 @@ class BearingRays:
             np.cumsum(n, out=starts[1:])
             return padded[keep], starts
 
-        self.samples, self.sample_starts = runs(rays.samples, rays.sample_counts, 0)
-        self.sides_a, self.side_starts = runs(rays.sides_a, rays.slip_counts, 1)
-        self.sides_b, _ = runs(rays.sides_b, rays.slip_counts, 1)
+        centre = rays.centre
+        self.samples, self.sample_starts = runs(centre.samples, centre.sample_counts, 0)
+        self.sides_a, self.side_starts = runs(centre.sides_a, centre.slip_counts, 1)
+        self.sides_b, _ = runs(centre.sides_b, centre.slip_counts, 1)
 
-    def _run(self, flat: NDArray[np.bool_], base: int, lo: int, hi: int) -> NDArray[np.bool_]:
-        """Whether each ray ``lo .. hi - 1`` (in bearing order) is blocked."""
+    def _run(self, padded: NDArray[np.bool_], base: int, lo: int, hi: int) -> NDArray[np.bool_]:
+        """Whether each ray ``lo .. hi - 1`` (in bearing order) is blocked from the padded cell at
+        ``base`` of ``padded.ravel()``: its centre ray here, the opaque cells that one misses by
+        :meth:`FovRays.retry_sides <alcon.sim.sensor.FovRays.retry_sides>`."""
+        flat = padded.ravel()
         s0, s1 = self.sample_starts[lo], self.sample_starts[hi]
         through = np.logical_or.reduceat(flat[self.samples[s0:s1] + base], self.sample_starts[lo:hi] - s0)
         t0, t1 = self.side_starts[lo], self.side_starts[hi]
         slips = flat[self.sides_a[t0:t1] + base] & flat[self.sides_b[t0:t1] + base]
         between = np.logical_or.reduceat(slips, self.side_starts[lo:hi] - t0)
-        blocked: NDArray[np.bool_] = through | between
-        return blocked
+        return self.rays.retry_sides(padded, self.order[lo:hi], base, through | between)
 
     def visible(self, padded: NDArray[np.bool_], cell: tuple[int, int], yaw_rad: float) -> NDArray[np.int64]:
         """The rays (indices of :class:`FovRays`) seen from ``cell`` facing ``yaw_rad`` on ``padded``
@@ -98,13 +102,12 @@ class BearingRays:
         if centre + half > math.pi:
             spans.append((-math.pi, centre + half - 2 * math.pi))
         p = rays.pad
-        flat = padded.ravel()
         base = (int(cell[0]) + p) * self.width + int(cell[1]) + p
         found = []
         for a, b in spans:
             lo, hi = int(np.searchsorted(self.angles, a)), int(np.searchsorted(self.angles, b, side="right"))
             if hi > lo:
-                found.append(self.order[lo:hi][~self._run(flat, base, lo, hi)])
+                found.append(self.order[lo:hi][~self._run(padded, base, lo, hi)])
         if not found:
             return np.zeros(0, dtype=np.int64)
         idx = np.unique(np.concatenate(found))
