@@ -18,6 +18,7 @@ from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
+from numba import njit
 from numpy.typing import NDArray
 
 
@@ -170,6 +171,8 @@ class FovRays:
         shallow the incidence: the ray to its centre enters through a neighbour under 45 degrees."""
         self.across: NDArray[np.int64] = np.tile(self.offsets, (2, 1)) - toward
         """``(2n, 2)`` the cell across each of those sides: the ray's last cell, so it must be clear."""
+        self.by_bearing: NDArray[np.int64] = np.argsort(self.angles, kind="stable")
+        """Ray indices in order of bearing."""
         self.reach = reach
         self._offset_index = np.full((2 * reach + 1, 2 * reach + 1), -1, dtype=np.int64)
         self._offset_index[self.offsets[:, 0] + reach, self.offsets[:, 1] + reach] = np.arange(len(self.offsets))
@@ -190,13 +193,39 @@ class FovRays:
         inside: NDArray[np.bool_] = delta <= half + 1e-9
         return inside
 
+    def sector(self, yaw_rad: float) -> NDArray[np.int64]:
+        """Indices of the rays within the sector facing ``yaw_rad``, ascending (``in_sector``'s rays,
+        found by bearing in :attr:`by_bearing` and then tested exactly)."""
+        half = math.radians(self.config.fov_deg) / 2 + 1e-6
+        centre = (yaw_rad + math.pi) % (2 * math.pi) - math.pi
+        spans = [(centre - half, centre + half)]
+        if centre - half < -math.pi:
+            spans.append((centre - half + 2 * math.pi, math.pi))
+        if centre + half > math.pi:
+            spans.append((-math.pi, centre + half - 2 * math.pi))
+        angles = self.angles[self.by_bearing]
+        near = np.concatenate([self.by_bearing[np.searchsorted(angles, a) : np.searchsorted(angles, b, side="right")] for a, b in spans])
+        near = np.unique(near)
+        out: NDArray[np.int64] = near[self.in_sector(yaw_rad, near)]
+        return out
+
     def blocked(self, padded: NDArray[np.bool_], idx: NDArray[np.int64],
                 r0: int | NDArray[np.int64], c0: int | NDArray[np.int64]) -> NDArray[np.bool_]:
         """Whether the cells of offsets ``idx`` from padded cell(s) ``(r0, c0)`` go unseen on the
         opacity ``padded``: the ray to the centre is blocked, and for an opaque cell the rays to its
         sides facing the robot are too (the module's rule, SPEC §3)."""
-        base = np.asarray(r0, dtype=np.int64) * padded.shape[1] + np.asarray(c0, dtype=np.int64)
-        return self.retry_sides(padded, idx, base, self.centre.blocked(padded, idx, base))
+        idx = np.asarray(idx, dtype=np.int64)
+        base = np.broadcast_to(np.asarray(r0, dtype=np.int64) * padded.shape[1] + np.asarray(c0, dtype=np.int64), idx.shape)
+        width, size = padded.shape[1], padded.size
+        c_samples, c_sides_a, c_sides_b = _flat_table(self.centre, width, size)
+        s_samples, s_sides_a, s_sides_b = _flat_table(self.sides, width, size)
+        ends, across = _flat_ends(self, width, size)
+        out: NDArray[np.bool_] = _unseen(
+            padded.ravel(), idx, np.ascontiguousarray(base), ends, across,
+            c_samples, c_sides_a, c_sides_b, self.centre.sample_counts, self.centre.slip_counts,
+            s_samples, s_sides_a, s_sides_b, self.sides.sample_counts, self.sides.slip_counts,
+        )
+        return out
 
     def retry_sides(self, padded: NDArray[np.bool_], idx: NDArray[np.int64], base: int | NDArray[np.int64],
                     centre_blocked: NDArray[np.bool_]) -> NDArray[np.bool_]:
@@ -219,7 +248,7 @@ class FovRays:
     def visible(self, padded: NDArray[np.bool_], cell: tuple[int, int], yaw_rad: float) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
         """Rays seen from ``cell`` (unpadded) facing ``yaw_rad`` on the padded opacity, and their cells
         (unpadded; the padding itself is never seen)."""
-        in_sector = np.flatnonzero(self.in_sector(yaw_rad))
+        in_sector = self.sector(yaw_rad)
         r0, c0 = int(cell[0]) + self.pad, int(cell[1]) + self.pad
         seen_idx = in_sector[~self.blocked(padded, in_sector, r0, c0)]
         seen = self.offsets[seen_idx] + (r0, c0)
@@ -228,6 +257,48 @@ class FovRays:
         inside = (seen[:, 0] >= p) & (seen[:, 0] < rows - p) & (seen[:, 1] >= p) & (seen[:, 1] < cols - p)
         cells: NDArray[np.int64] = seen[inside] - p
         return seen_idx[inside], cells
+
+
+@njit(cache=True, nogil=True)
+def _ray_blocked(
+    flat: NDArray[np.bool_], ray: int, base: int, samples: NDArray[np.signedinteger], sides_a: NDArray[np.signedinteger],
+    sides_b: NDArray[np.signedinteger], sample_counts: NDArray[np.int64], slip_counts: NDArray[np.int64],
+) -> bool:  # pragma: no cover - compiled
+    """:meth:`RayTable.blocked` for one ray, stopping at the first opaque cell."""
+    for j in range(sample_counts[ray]):
+        if flat[samples[ray, j] + base]:
+            return True
+    for j in range(slip_counts[ray]):
+        if flat[sides_a[ray, j] + base] and flat[sides_b[ray, j] + base]:
+            return True
+    return False
+
+
+@njit(cache=True, nogil=True)
+def _unseen(
+    flat: NDArray[np.bool_], idx: NDArray[np.int64], base: NDArray[np.int64], ends: NDArray[np.signedinteger],
+    across: NDArray[np.signedinteger],
+    c_samples: NDArray[np.signedinteger], c_sides_a: NDArray[np.signedinteger], c_sides_b: NDArray[np.signedinteger],
+    c_counts: NDArray[np.int64], c_slips: NDArray[np.int64],
+    s_samples: NDArray[np.signedinteger], s_sides_a: NDArray[np.signedinteger], s_sides_b: NDArray[np.signedinteger],
+    s_counts: NDArray[np.int64], s_slips: NDArray[np.int64],
+) -> NDArray[np.bool_]:  # pragma: no cover - compiled
+    """:meth:`FovRays.blocked`, compiled: per ray, its centre ray, then, for an opaque end cell,
+    the rays to its sides facing the robot whose far cell is clear."""
+    n = ends.shape[0]
+    out = np.zeros(idx.shape[0], np.bool_)
+    for k in range(idx.shape[0]):
+        i, b = idx[k], base[k]
+        if not _ray_blocked(flat, i, b, c_samples, c_sides_a, c_sides_b, c_counts, c_slips):
+            continue
+        out[k] = True
+        if not flat[ends[i] + b]:
+            continue
+        for side in (i, i + n):
+            if not flat[across[side] + b] and not _ray_blocked(flat, side, b, s_samples, s_sides_a, s_sides_b, s_counts, s_slips):
+                out[k] = False
+                break
+    return out
 
 
 @lru_cache(maxsize=8)
