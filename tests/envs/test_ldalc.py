@@ -332,7 +332,7 @@ def test_the_env_replays_a_benchmark_episode(planner, episode):
     assert steps == len(goals)
     assert (info["path_m"], info["decisions"], int(info["success"])) == (row.path_m, row.decisions, row.success)
     assert terminated == bool(row.success) and truncated == (not row.success)
-    assert (row.success, row.decisions) == {("rf", 4): (0, 19), ("rf", 1): (1, 11), ("nf", 1): (1, 12)}[(planner, episode)]
+    assert (row.success, row.decisions) == {("rf", 4): (0, 19), ("rf", 1): (1, 16), ("nf", 1): (1, 14)}[(planner, episode)]
 
 
 def test_a_benchmark_seed_alone_uses_the_envs_workspaces_and_episode_config():

@@ -220,3 +220,26 @@ def test_rays_built_in_chunks_are_the_rays_built_at_once(monkeypatch: pytest.Mon
         for name in ("samples", "sides_a", "sides_b", "sample_counts", "slip_counts"):
             assert np.array_equal(getattr(table, name), getattr(parts, name))
     assert sensor_module.fov_rays(0.1) is sensor_module.fov_rays(0.1)  # built once per process
+
+
+def test_the_compiled_test_is_the_table_rule_and_the_sector_is_in_sector() -> None:
+    """``FovRays.blocked`` (compiled) against the same rule on the ray tables in numpy, on random
+    opacity from one pose and from many, and ``sector`` against ``in_sector`` at many headings."""
+    from alcon.sim.sensor import fov_rays, pad_opacity
+
+    rays = fov_rays(0.1)
+    rng = np.random.default_rng(4)
+    for _ in range(30):
+        padded = pad_opacity(rng.random((40, 50)) < rng.uniform(0.02, 0.4), rays.pad)
+        rows = rng.integers(0, 40, 64) + rays.pad
+        cols = rng.integers(0, 50, 64) + rays.pad
+        idx = rng.integers(0, len(rays.offsets), 64)
+        base = rows * padded.shape[1] + cols
+        want = rays.retry_sides(padded, idx, base, rays.centre.blocked(padded, idx, base))
+        assert np.array_equal(rays.blocked(padded, idx, rows, cols), want)
+        every = np.arange(len(rays.offsets))
+        one = int(base[0])
+        assert np.array_equal(rays.blocked(padded, every, int(rows[0]), int(cols[0])),
+                              rays.retry_sides(padded, every, one, rays.centre.blocked(padded, every, one)))
+    for yaw in np.linspace(-2 * math.pi, 2 * math.pi, 721):
+        assert np.array_equal(rays.sector(float(yaw)), np.flatnonzero(rays.in_sector(float(yaw))))
