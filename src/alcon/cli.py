@@ -66,7 +66,7 @@ def _benchmark_config(args: argparse.Namespace):  # -> alcon.eval.benchmark.Benc
         k_min_m=args.k_min, k_max_m=args.k_max, prior_failure_rate=args.prior_failure_rate, n_targets=args.targets
     )
     furnish_seed = None if args.no_furnish else 0
-    _check_workspaces(names, furnish_seed)
+    _check_workspaces(names)
     return BenchmarkConfig(
         run=RunConfig(names, args.seed, episode, furnish_seed), planners=planners, episodes=args.episodes,
         out=args.out, backend=args.backend, workers=args.workers, resume=args.resume,
@@ -190,13 +190,17 @@ def _calibrate(args: argparse.Namespace) -> int:
     return 0
 
 
-def _check_workspaces(names: Sequence[str], furnish_seed: int | None) -> None:
-    """Open every workspace up front, so a bad map is refused before any output is written."""
+def _check_workspaces(names: Sequence[str]) -> None:
+    """Open every workspace up front, so a bad map is refused before any output is written.
+
+    Unfurnished: furnishing cannot fail on a map that loads, and it is three quarters of the cost
+    (2.6 of 3.3 s for the 300 shared apartments), which every worker pays again anyway.
+    """
     from alcon.world.catalog import open_workspace
     from alcon.world.traversability import ROBOT_RADIUS_M, traversable_mask
 
     for name in names:
-        ws = open_workspace(name, furnish_seed)
+        ws = open_workspace(name, None)
         if not traversable_mask(ws.grid).any():
             raise AlconError(
                 f"map has no traversable cell (no free cell {ROBOT_RADIUS_M} m clear of walls and unknown space)", source=name
@@ -263,7 +267,7 @@ def _render(args: argparse.Namespace) -> int:
     if args.size < 64:
         raise AlconError(f"--size must be >= 64, got {args.size}")
     furnish_seed = None if args.no_furnish else 0
-    _check_workspaces([args.workspace], furnish_seed)
+    _check_workspaces([args.workspace])
     config = RunConfig((args.workspace,), args.seed, _episode_config(args), furnish_seed)
     spec = episode_spec(config, args.episode)
     if spec is None:
@@ -350,7 +354,7 @@ def _maps_prior(args: argparse.Namespace) -> int:
     if args.episode < 0:
         raise AlconError(f"--episode must be >= 0, got {args.episode}")
     furnish_seed = None if args.no_furnish else 0
-    _check_workspaces([args.workspace], furnish_seed)
+    _check_workspaces([args.workspace])
     if args.k is None:
         config = EpisodeConfig(prior_failure_rate=args.prior_failure_rate)
     else:

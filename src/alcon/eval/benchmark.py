@@ -18,6 +18,7 @@ from __future__ import annotations
 import json
 import math
 import multiprocessing
+import os
 import sys
 import time
 import warnings
@@ -146,10 +147,16 @@ def _serial(run: RunConfig, jobs: Sequence[Job]) -> Iterator[tuple[int, list[Epi
         yield run_job(run, job)
 
 
+def _one_thread() -> None:
+    """Worker set-up: one OpenMP thread (torch reads it when first imported, later), as Ray's
+    workers have, so that W workers do not run 2W threads on W cores."""
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+
 def _process(run: RunConfig, jobs: Sequence[Job], workers: int) -> Iterator[tuple[int, list[EpisodeRow]]]:
     # spawn: safe with torch and threads; workers cache scenes, so start-up is paid once.
     ctx = multiprocessing.get_context("spawn")
-    pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx)
+    pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_one_thread)
     try:
         futures = [pool.submit(run_job, run, job) for job in jobs]
         for fut in as_completed(futures):
