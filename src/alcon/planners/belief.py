@@ -252,8 +252,8 @@ class BeliefPlanner(Planner):
         # lives in the disks, so the rest is computed on their bounding box grown by the reach of
         # the recognition kernel, with hypothesis blocks aligned as over the whole area.
         lo, hi = window_with_disks(decision, list(obs.prior.k_m))
-        kernel = self.robot.recognition_radius_m / res
-        reach = int(math.ceil(kernel)) + 1
+        kernel_cells = self.robot.recognition_radius_m / res
+        reach = int(math.ceil(kernel_cells)) + 1
         d_lo, d_hi = window_with_disks(decision, [max(k, res) for k in obs.prior.k_m], known=False)
         block = max(1, int(round(c.block_m / res)))
         sub_lo = lo + (np.maximum(d_lo - reach, lo) - lo) // block * block
@@ -263,10 +263,11 @@ class BeliefPlanner(Planner):
         whole = np.ascontiguousarray(obs.internal.cells[lo[0] : hi[0], lo[1] : hi[1]])
         # Unknown cells at the mapped area's edge; pockets of unknown that touch none of them
         # (nor the area's edge) are the insides of walls and furniture: no PVP there.
-        closed = _closed_pockets(whole, FREE, UNKNOWN, inner[0].start, inner[0].stop, inner[1].start, inner[1].stop)
-        ring = (slice(max(inner[0].start - 1, 0), inner[0].stop + 1), slice(max(inner[1].start - 1, 0), inner[1].stop + 1))
-        edge = (whole[ring] == UNKNOWN) & dilate_square(whole[ring] == FREE, 1)
-        edge = edge[inner[0].start - ring[0].start :, inner[1].start - ring[1].start :][: closed.shape[0], : closed.shape[1]]
+        (i0, i1), (j0, j1) = (inner[0].start, inner[0].stop), (inner[1].start, inner[1].stop)
+        closed = _closed_pockets(whole, FREE, UNKNOWN, i0, i1, j0, j1)
+        a0, b0 = max(i0 - 1, 0), max(j0 - 1, 0)  # one cell more around: an edge cell's free neighbour
+        around = whole[a0 : i1 + 1, b0 : j1 + 1]
+        edge = ((around == UNKNOWN) & dilate_square(around == FREE, 1))[i0 - a0 : i1 - a0, j0 - b0 : j1 - b0]
         cells = whole[inner]
         prior_cells = obs.prior.grid.cells[sub]
         rr, cc = np.mgrid[sub]
@@ -294,8 +295,8 @@ class BeliefPlanner(Planner):
         # unknown cells are inside walls, or beyond them).
         holder = occupied | edge
         unnoticed = holder * self.miss_probability(obs.view_distance_m[sub])
-        n_holder = _conv(holder.astype(float), kernel)
-        n_unnoticed = _conv(unnoticed, kernel)
+        n_holder = _conv(holder.astype(float), kernel_cells)
+        n_unnoticed = _conv(unnoticed, kernel_cells)
         share = np.divide(n_unnoticed, n_holder, out=np.zeros_like(n_unnoticed), where=n_holder > 0.5)
         weight *= np.where(known_free, 1.0 - c.seen_discount * (1.0 - np.clip(share, 0.0, 1.0)), 1.0)
         self.evidence_mass = float(weight.sum())
@@ -312,7 +313,7 @@ class BeliefPlanner(Planner):
                 at = sub_lo - s_lo
                 weight *= 1.0 + c.semantic_gain * blurred[at[0] : at[0] + weight.shape[0], at[1] : at[1] + weight.shape[1]] / 255.0
         spread = np.divide(weight, n_unnoticed, out=np.zeros_like(weight), where=n_unnoticed > 0.5)
-        self.target_belief = unnoticed * _conv(spread, kernel)
+        self.target_belief = unnoticed * _conv(spread, kernel_cells)
         self.belief, self.belief_offset = weight, sub_lo
         return weight
 
