@@ -116,7 +116,7 @@ class RayTable:
     def blocked(self, padded: NDArray[np.bool_], idx: NDArray[np.int64], base: int | NDArray[np.int64]) -> NDArray[np.bool_]:
         """Whether each ray ``idx[k]`` meets an opaque cell of ``padded`` before its end cell, from
         the padded cell(s) at ``base`` in ``padded.ravel()`` (one, or one per ray)."""
-        samples, sides_a, sides_b = _flat_table(self, padded.shape[1], padded.size)
+        samples, sides_a, sides_b = _flat_table(self, padded.shape[1], padded.size >= 2**31)
         flat = padded.ravel()
         at = int(base) if np.ndim(base) == 0 else np.asarray(base).astype(samples.dtype)[:, None]
         through = flat[samples[idx] + at].any(axis=1)
@@ -125,18 +125,19 @@ class RayTable:
         return blocked
 
 
-def _flat(cells: NDArray[np.integer], width: int, size: int) -> NDArray[np.signedinteger]:
-    """Cell offsets ``(..., 2)`` as offsets into a flattened grid ``width`` wide, of ``size`` cells."""
-    out: NDArray[np.signedinteger] = cells[..., 0].astype(np.int32 if size < 2**31 else np.int64) * width + cells[..., 1]
+def _flat(cells: NDArray[np.integer], width: int, wide: bool) -> NDArray[np.signedinteger]:
+    """Cell offsets ``(..., 2)`` as offsets into a flattened grid ``width`` wide (int64 if ``wide``:
+    a grid of 2**31 cells or more, else int32)."""
+    out: NDArray[np.signedinteger] = cells[..., 0].astype(np.int64 if wide else np.int32) * width + cells[..., 1]
     return out
 
 
-@lru_cache(maxsize=8)
-def _flat_table(table: RayTable, width: int, size: int) -> tuple[NDArray[np.signedinteger], ...]:
+@lru_cache(maxsize=16)
+def _flat_table(table: RayTable, width: int, wide: bool) -> tuple[NDArray[np.signedinteger], ...]:
     """``table``'s samples and slip sides as flat offsets, built once per grid width: one gather
     per lookup instead of two index arrays, some eight times faster. A few widths are kept, those
     of the grids of one scene (at 0.1 m, 2.7 MB a width for both tables)."""
-    return tuple(_flat(t, width, size) for t in (table.samples, table.sides_a, table.sides_b))
+    return tuple(_flat(t, width, wide) for t in (table.samples, table.sides_a, table.sides_b))
 
 
 class FovRays:
@@ -216,10 +217,10 @@ class FovRays:
         sides facing the robot are too (the module's rule, SPEC §3)."""
         idx = np.asarray(idx, dtype=np.int64)
         base = np.broadcast_to(np.asarray(r0, dtype=np.int64) * padded.shape[1] + np.asarray(c0, dtype=np.int64), idx.shape)
-        width, size = padded.shape[1], padded.size
-        c_samples, c_sides_a, c_sides_b = _flat_table(self.centre, width, size)
-        s_samples, s_sides_a, s_sides_b = _flat_table(self.sides, width, size)
-        ends, across = _flat_ends(self, width, size)
+        width, wide = padded.shape[1], padded.size >= 2**31
+        c_samples, c_sides_a, c_sides_b = _flat_table(self.centre, width, wide)
+        s_samples, s_sides_a, s_sides_b = _flat_table(self.sides, width, wide)
+        ends, across = _flat_ends(self, width, wide)
         out: NDArray[np.bool_] = _unseen(
             padded.ravel(), idx, np.ascontiguousarray(base), ends, across,
             c_samples, c_sides_a, c_sides_b, self.centre.sample_counts, self.centre.slip_counts,
@@ -232,7 +233,7 @@ class FovRays:
         """:meth:`blocked` from the centre rays' answer ``centre_blocked`` (``base`` as in
         :meth:`RayTable.blocked`): only the opaque cells those miss are tried through their sides."""
         flat = padded.ravel()
-        ends, across = _flat_ends(self, padded.shape[1], padded.size)
+        ends, across = _flat_ends(self, padded.shape[1], padded.size >= 2**31)
         one = np.ndim(base) == 0
         retry = np.flatnonzero(centre_blocked & flat[ends[idx] + base])
         if not len(retry):
@@ -302,9 +303,9 @@ def _unseen(
 
 
 @lru_cache(maxsize=8)
-def _flat_ends(rays: FovRays, width: int, size: int) -> tuple[NDArray[np.signedinteger], NDArray[np.signedinteger]]:
+def _flat_ends(rays: FovRays, width: int, wide: bool) -> tuple[NDArray[np.signedinteger], NDArray[np.signedinteger]]:
     """``rays``' offsets and the cells across their sides as flat offsets, built once per grid width."""
-    return _flat(rays.offsets, width, size), _flat(rays.across, width, size)
+    return _flat(rays.offsets, width, wide), _flat(rays.across, width, wide)
 
 
 @lru_cache(maxsize=8)
