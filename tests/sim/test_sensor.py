@@ -222,24 +222,44 @@ def test_rays_built_in_chunks_are_the_rays_built_at_once(monkeypatch: pytest.Mon
     assert sensor_module.fov_rays(0.1) is sensor_module.fov_rays(0.1)  # built once per process
 
 
+def _unseen_by_tables(rays, padded: np.ndarray, idx: np.ndarray, base: np.ndarray) -> np.ndarray:
+    """The rule in plain numpy on the ray tables: the centre ray is blocked and, for an opaque
+    end cell, no side ray whose far cell is clear reaches it."""
+    flat = padded.ravel()
+    width = padded.shape[1]
+    unseen = rays.centre.blocked(padded, idx, base)
+    ends = rays.offsets[idx, 0] * width + rays.offsets[idx, 1]
+    for side in (idx, idx + len(rays.offsets)):
+        across = rays.across[side, 0] * width + rays.across[side, 1]
+        clear = ~flat[across + base] & ~rays.sides.blocked(padded, side, base)
+        unseen &= ~(flat[ends + base] & clear)
+    return unseen
+
+
 def test_the_compiled_test_is_the_table_rule_and_the_sector_is_in_sector() -> None:
-    """``FovRays.blocked`` (compiled) against the same rule on the ray tables in numpy, on random
-    opacity from one pose and from many, and ``sector`` against ``in_sector`` at many headings."""
+    """``FovRays.blocked`` and ``retry_sides`` (compiled) against the same rule on the ray tables in
+    numpy, on random opacity from one pose and from many, and ``sector`` against ``in_sector``."""
     from alcon.sim.sensor import fov_rays, pad_opacity
 
     rays = fov_rays(0.1)
     rng = np.random.default_rng(4)
+    mixed = by_side = 0  # poses that see some but not all cells; cells seen only through a side
     for _ in range(30):
         padded = pad_opacity(rng.random((40, 50)) < rng.uniform(0.02, 0.4), rays.pad)
         rows = rng.integers(0, 40, 64) + rays.pad
         cols = rng.integers(0, 50, 64) + rays.pad
         idx = rng.integers(0, len(rays.offsets), 64)
         base = rows * padded.shape[1] + cols
-        want = rays.retry_sides(padded, idx, base, rays.centre.blocked(padded, idx, base))
+        want = _unseen_by_tables(rays, padded, idx, base)
         assert np.array_equal(rays.blocked(padded, idx, rows, cols), want)
+        assert np.array_equal(rays.retry_sides(padded, idx, base, rays.centre.blocked(padded, idx, base)), want)
         every = np.arange(len(rays.offsets))
-        one = int(base[0])
-        assert np.array_equal(rays.blocked(padded, every, int(rows[0]), int(cols[0])),
-                              rays.retry_sides(padded, every, one, rays.centre.blocked(padded, every, one)))
+        one = np.full(len(every), base[0])
+        want = _unseen_by_tables(rays, padded, every, one)
+        assert np.array_equal(rays.blocked(padded, every, int(rows[0]), int(cols[0])), want)
+        assert np.array_equal(rays.retry_sides(padded, every, int(base[0]), rays.centre.blocked(padded, every, int(base[0]))), want)
+        mixed += bool(want.any() and not want.all())
+        by_side += int((rays.centre.blocked(padded, every, int(base[0])) & ~want).sum())
+    assert mixed >= 20 and by_side > 0
     for yaw in np.linspace(-2 * math.pi, 2 * math.pi, 721):
         assert np.array_equal(rays.sector(float(yaw)), np.flatnonzero(rays.in_sector(float(yaw))))

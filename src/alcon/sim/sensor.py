@@ -232,18 +232,15 @@ class FovRays:
                     centre_blocked: NDArray[np.bool_]) -> NDArray[np.bool_]:
         """:meth:`blocked` from the centre rays' answer ``centre_blocked`` (``base`` as in
         :meth:`RayTable.blocked`): only the opaque cells those miss are tried through their sides."""
-        flat = padded.ravel()
-        ends, across = _flat_ends(self, padded.shape[1], padded.size >= 2**31)
-        one = np.ndim(base) == 0
-        retry = np.flatnonzero(centre_blocked & flat[ends[idx] + base])
-        if not len(retry):
-            return centre_blocked
-        # Cheap first: most of those lie inside walls, their sides against other opaque cells.
-        rays, which = np.concatenate([idx[retry], idx[retry] + len(self.offsets)]), np.concatenate([retry, retry])
-        open_ = ~flat[across[rays] + (base if one else np.asarray(base)[which])]
-        rays, which = rays[open_], which[open_]
-        out: NDArray[np.bool_] = centre_blocked.copy()
-        out[which[~self.sides.blocked(padded, rays, base if one else np.asarray(base)[which])]] = False
+        idx = np.asarray(idx, dtype=np.int64)
+        width, wide = padded.shape[1], padded.size >= 2**31
+        s_samples, s_sides_a, s_sides_b = _flat_table(self.sides, width, wide)
+        ends, across = _flat_ends(self, width, wide)
+        out: NDArray[np.bool_] = _retry_sides(
+            padded.ravel(), idx, np.ascontiguousarray(np.broadcast_to(np.asarray(base, dtype=np.int64), idx.shape)),
+            np.array(centre_blocked, dtype=np.bool_), ends, across,
+            s_samples, s_sides_a, s_sides_b, self.sides.sample_counts, self.sides.slip_counts,
+        )
         return out
 
     def visible(self, padded: NDArray[np.bool_], cell: tuple[int, int], yaw_rad: float) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
@@ -276,6 +273,38 @@ def _ray_blocked(
 
 
 @njit(cache=True, nogil=True)
+def _seen_by_a_side(
+    flat: NDArray[np.bool_], ray: int, base: int, across: NDArray[np.signedinteger],
+    s_samples: NDArray[np.signedinteger], s_sides_a: NDArray[np.signedinteger], s_sides_b: NDArray[np.signedinteger],
+    s_counts: NDArray[np.int64], s_slips: NDArray[np.int64],
+) -> bool:  # pragma: no cover - compiled
+    """Whether the opaque end cell of ``ray`` is reached by the ray to one of its sides facing the
+    robot (rays ``ray`` and ``n + ray`` of the side table), the cell across that side being clear."""
+    n = across.shape[0] // 2
+    for side in (ray, ray + n):
+        if not flat[across[side] + base] and not _ray_blocked(flat, side, base, s_samples, s_sides_a, s_sides_b, s_counts, s_slips):
+            return True
+    return False
+
+
+@njit(cache=True, nogil=True)
+def _retry_sides(
+    flat: NDArray[np.bool_], idx: NDArray[np.int64], base: NDArray[np.int64], centre_blocked: NDArray[np.bool_],
+    ends: NDArray[np.signedinteger], across: NDArray[np.signedinteger],
+    s_samples: NDArray[np.signedinteger], s_sides_a: NDArray[np.signedinteger], s_sides_b: NDArray[np.signedinteger],
+    s_counts: NDArray[np.int64], s_slips: NDArray[np.int64],
+) -> NDArray[np.bool_]:  # pragma: no cover - compiled
+    """:meth:`FovRays.retry_sides`, compiled (``centre_blocked`` is updated and returned)."""
+    for k in range(idx.shape[0]):
+        i, b = idx[k], base[k]
+        if not (centre_blocked[k] and flat[ends[i] + b]):
+            continue
+        if _seen_by_a_side(flat, i, b, across, s_samples, s_sides_a, s_sides_b, s_counts, s_slips):
+            centre_blocked[k] = False
+    return centre_blocked
+
+
+@njit(cache=True, nogil=True)
 def _unseen(
     flat: NDArray[np.bool_], idx: NDArray[np.int64], base: NDArray[np.int64], ends: NDArray[np.signedinteger],
     across: NDArray[np.signedinteger],
@@ -284,22 +313,11 @@ def _unseen(
     s_samples: NDArray[np.signedinteger], s_sides_a: NDArray[np.signedinteger], s_sides_b: NDArray[np.signedinteger],
     s_counts: NDArray[np.int64], s_slips: NDArray[np.int64],
 ) -> NDArray[np.bool_]:  # pragma: no cover - compiled
-    """:meth:`FovRays.blocked`, compiled: per ray, its centre ray, then, for an opaque end cell,
-    the rays to its sides facing the robot whose far cell is clear."""
-    n = ends.shape[0]
-    out = np.zeros(idx.shape[0], np.bool_)
+    """:meth:`FovRays.blocked`, compiled: per ray, its centre ray, then :func:`_retry_sides`."""
+    blocked = np.zeros(idx.shape[0], np.bool_)
     for k in range(idx.shape[0]):
-        i, b = idx[k], base[k]
-        if not _ray_blocked(flat, i, b, c_samples, c_sides_a, c_sides_b, c_counts, c_slips):
-            continue
-        out[k] = True
-        if not flat[ends[i] + b]:
-            continue
-        for side in (i, i + n):
-            if not flat[across[side] + b] and not _ray_blocked(flat, side, b, s_samples, s_sides_a, s_sides_b, s_counts, s_slips):
-                out[k] = False
-                break
-    return out
+        blocked[k] = _ray_blocked(flat, idx[k], base[k], c_samples, c_sides_a, c_sides_b, c_counts, c_slips)
+    return _retry_sides(flat, idx, base, blocked, ends, across, s_samples, s_sides_a, s_sides_b, s_counts, s_slips)
 
 
 @lru_cache(maxsize=8)
