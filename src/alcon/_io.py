@@ -1,4 +1,5 @@
-"""Atomic file output: a reader never sees a half-written file.
+"""File I/O with one-line refusals: atomic output, so a reader never sees a half-written file, and
+a checked read.
 
 A file is written to a temporary name in its own folder (same file system), flushed and fsynced,
 then renamed over the final name with :func:`os.replace`, which is atomic on POSIX and Windows; the
@@ -12,6 +13,7 @@ from __future__ import annotations
 import os
 import tempfile
 from collections.abc import Sequence
+from importlib.resources.abc import Traversable
 from pathlib import Path
 
 from alcon.errors import AlconError
@@ -80,6 +82,16 @@ def atomic_write_bytes(path: str | Path, data: bytes) -> None:
 
 def atomic_write_text(path: str | Path, text: str) -> None:
     atomic_write_bytes(path, text.encode("utf-8"))
+
+
+def read_bytes(path: Path | Traversable, what: str) -> bytes:
+    """The bytes of ``path`` (a file or a package resource); a missing or unreadable file is one :class:`AlconError` naming ``what``."""
+    try:
+        return path.read_bytes()
+    except FileNotFoundError:
+        raise AlconError(f"{what} not found", source=str(path)) from None
+    except OSError as err:
+        raise AlconError(f"unreadable {what} ({err})", source=str(path)) from None
 
 
 def ensure_writable_dir(path: str | Path) -> Path:

@@ -60,7 +60,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from alcon._io import atomic_write_bytes
+from alcon._io import atomic_write_bytes, read_bytes
 from alcon.errors import AlconError
 
 FORMAT = "alcon.calibration/1"
@@ -275,12 +275,7 @@ def load_calibration(path: str | Path | None = None, check_models: bool = True) 
     """
     res = _shipped() if path is None else Path(path)
     name = str(res)
-    try:
-        data = res.read_bytes()
-    except FileNotFoundError:
-        raise AlconError("calibration file not found", source=name) from None
-    except OSError as err:
-        raise AlconError(f"unreadable calibration file ({err})", source=name) from None
+    data = read_bytes(res, "calibration file")
     try:
         doc = json.loads(data)
     except ValueError as err:

@@ -39,7 +39,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from alcon._extras import require
-from alcon._io import atomic_write_bytes
+from alcon._io import atomic_write_bytes, read_bytes
 from alcon.errors import AlconError
 
 FORMAT = "alcon.weights/1"
@@ -130,12 +130,7 @@ def load_model(kind_or_path: str | Path = "on", part: str = "actor") -> tuple[An
         raise ValueError(f"part must be 'actor' or 'critic', not {part!r}")
     weights, _side, name = _locate(kind_or_path)
     sidecar = read_sidecar(kind_or_path)
-    try:
-        data = weights.read_bytes()
-    except FileNotFoundError:
-        raise AlconError("weights file not found", source=name) from None
-    except OSError as err:
-        raise AlconError(f"unreadable weights file ({err})", source=name) from None
+    data = read_bytes(weights, "weights file")
     digest = hashlib.sha256(data).hexdigest()
     if digest != sidecar.get("sha256"):
         raise AlconError(
