@@ -22,6 +22,7 @@ from alcon.planning.decision import Decision
 from alcon.sim.detection import Detection
 from alcon.sim.episodes import EpisodeConfig, sample_episode
 from alcon.sim.observation import Observation
+from alcon.sim.robot import RobotModel
 from alcon.sim.scene import Scene
 from alcon.world.catalog import open_workspace
 from alcon.world.grid import UNKNOWN, Grid
@@ -77,7 +78,7 @@ def main() -> None:
     times, plan_times = [], []
     for _ in range(args.repeat + 3):
         t0 = time.perf_counter()
-        decision = Decision(obs)
+        decision = Decision(obs, RobotModel())
         _ = decision.frontiers
         t1 = time.perf_counter()
         goal = planner.plan(decision)

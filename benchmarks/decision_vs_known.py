@@ -47,7 +47,7 @@ def main() -> None:
     torch.set_num_threads(1)
     episode = replace(EpisodeConfig(), max_decisions=args.max_decisions, max_path_m=10.0 * args.max_decisions)
     run = RunConfig((args.map,), seed=args.seed, episode=episode)
-    scene = scene_for(args.map, run.furnish_seed)
+    scene = scene_for(args.map, run.furnish_seed, run.robot)
     GridGraph.build(np.ones((2, 2), bool), 0.1).field([[0, 0]])  # load the compiled kernels first
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)

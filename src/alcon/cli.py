@@ -14,6 +14,48 @@ DEFAULT_PROCEDURAL_HOMES = 16
 DEFAULT_EPISODES = 20
 
 
+def _k_range_options(p: argparse.ArgumentParser) -> None:
+    """``--k-min`` and ``--k-max``, with the protocol's defaults (SPEC §4.5)."""
+    from alcon.sim.episodes import EpisodeConfig
+
+    d = EpisodeConfig()
+    p.add_argument("--k-min", type=float, default=d.k_min_m, metavar="M",
+                   help=f"lower bound of the prior uncertainty K (m; default {d.k_min_m:g})")
+    p.add_argument("--k-max", type=float, default=d.k_max_m, metavar="M",
+                   help=f"upper bound of the prior uncertainty K (m; default {d.k_max_m:g})")
+
+
+def _protocol_options(p: argparse.ArgumentParser) -> None:
+    """The episode protocol's options, shared by every command that draws episodes."""
+    from alcon.sim.episodes import EpisodeConfig
+    from alcon.sim.robot import RobotModel
+
+    d = EpisodeConfig()
+    _k_range_options(p)
+    p.add_argument("--prior-failure-rate", type=float, default=d.prior_failure_rate, metavar="P",
+                   help=f"probability of a catastrophic prior failure (default {d.prior_failure_rate:g})")
+    p.add_argument("--targets", type=int, default=d.n_targets, metavar="N",
+                   help=f"candidate PVPs per episode; reaching any is success (default {d.n_targets})")
+    p.add_argument("--robot-radius", type=float, default=RobotModel().radius_m, metavar="M",
+                   help=f"the robot disc's radius (m; default {RobotModel().radius_m:g}): the clearance of every path")
+    p.add_argument("--no-furnish", action="store_true", help="do not add furniture to real maps")
+
+
+def _protocol(args: argparse.Namespace):  # -> tuple[EpisodeConfig, int | None, RobotModel]
+    """The episode protocol, furnish seed and robot of the options of :func:`_protocol_options`."""
+    from alcon.sim.episodes import EpisodeConfig
+    from alcon.sim.robot import RobotModel
+    from alcon.world.catalog import DEFAULT_FURNISH_SEED
+
+    try:
+        episode = EpisodeConfig(k_min_m=args.k_min, k_max_m=args.k_max, prior_failure_rate=args.prior_failure_rate,
+                                n_targets=args.targets)
+        robot = RobotModel(radius_m=args.robot_radius)
+    except ValueError as err:
+        raise AlconError(str(err)) from None
+    return episode, None if args.no_furnish else DEFAULT_FURNISH_SEED, robot
+
+
 def _run_options(p: argparse.ArgumentParser, planners: str, out: str) -> None:
     """The options shared by ``benchmark`` and ``study``."""
     p.add_argument("--workspaces", nargs="+", metavar="PATH", default=None,
@@ -21,14 +63,10 @@ def _run_options(p: argparse.ArgumentParser, planners: str, out: str) -> None:
     p.add_argument("--planners", default=planners, help=f"comma-separated planner names (default: {planners})")
     p.add_argument("--episodes", type=int, default=DEFAULT_EPISODES, help="number of episodes, each run by every planner")
     p.add_argument("--seed", type=int, default=0, help="benchmark seed: same seed, same episodes")
-    p.add_argument("--k-min", type=float, default=0.5, metavar="M", help="lower bound of the prior uncertainty K (m)")
-    p.add_argument("--k-max", type=float, default=6.0, metavar="M", help="upper bound of the prior uncertainty K (m)")
-    p.add_argument("--prior-failure-rate", type=float, default=0.0, metavar="P", help="probability of a catastrophic prior failure")
-    p.add_argument("--targets", type=int, default=1, metavar="N", help="candidate PVPs per episode; reaching any is success")
+    _protocol_options(p)
     p.add_argument("--backend", choices=("serial", "process", "ray"), default="serial", help="how episodes are run")
     p.add_argument("--workers", type=int, default=2, metavar="W", help="worker processes for the process and ray backends")
     p.add_argument("--address", default=None, metavar="ADDR", help="address of a running Ray cluster (ray backend)")
-    p.add_argument("--no-furnish", action="store_true", help="do not add furniture to real maps")
     p.add_argument("--out", type=Path, default=Path(out), metavar="DIR", help=f"output folder (default: ./{out})")
     p.add_argument("--resume", action="store_true", help="continue an interrupted run in --out")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -48,7 +86,6 @@ def _benchmark_config(args: argparse.Namespace):  # -> alcon.eval.benchmark.Benc
     from alcon.eval.benchmark import BenchmarkConfig
     from alcon.eval.runner import RunConfig
     from alcon.planners.registry import parse_planners
-    from alcon.sim.episodes import EpisodeConfig
     from alcon.world.catalog import procedural_names
 
     if args.episodes < 1:
@@ -62,13 +99,10 @@ def _benchmark_config(args: argparse.Namespace):  # -> alcon.eval.benchmark.Benc
         names = tuple(str(p) for p in find_workspaces(args.workspaces))
     else:
         names = tuple(procedural_names(DEFAULT_PROCEDURAL_HOMES))
-    episode = EpisodeConfig(
-        k_min_m=args.k_min, k_max_m=args.k_max, prior_failure_rate=args.prior_failure_rate, n_targets=args.targets
-    )
-    furnish_seed = None if args.no_furnish else 0
+    episode, furnish_seed, robot = _protocol(args)
     _check_workspaces(names)
     return BenchmarkConfig(
-        run=RunConfig(names, args.seed, episode, furnish_seed), planners=planners, episodes=args.episodes,
+        run=RunConfig(names, args.seed, episode, furnish_seed, robot), planners=planners, episodes=args.episodes,
         out=args.out, backend=args.backend, workers=args.workers, resume=args.resume,
         ray_address=args.address, progress=not args.quiet,
     )
@@ -76,14 +110,10 @@ def _benchmark_config(args: argparse.Namespace):  # -> alcon.eval.benchmark.Benc
 
 def _benchmark(args: argparse.Namespace) -> int:
     from alcon.eval.benchmark import run_benchmark
-    from alcon.eval.report import calibration_line, paired_table, results_table, set_blocks
+    from alcon.eval.report import calibration_line, printed_summary
 
     summary = run_benchmark(_benchmark_config(args))
-    sets = set_blocks(summary, level="###")
-    print(("## All sets pooled\n\n" if sets else "") + results_table(summary))
-    print("\nPaired differences (same episodes):\n\n" + paired_table(summary) + "\n")
-    if sets:
-        print("\n".join(sets))
+    print(printed_summary(summary) + "\n")
     cal = calibration_line(summary)
     if cal is not None:
         print(cal.replace("**", ""))
@@ -145,8 +175,7 @@ def _add_calibrate(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--first-home", type=int, default=d.first_home, metavar="SEED",
                    help=f"seed of the first home, at least {DEFAULT_PROCEDURAL_HOMES} (default {d.first_home})")
     p.add_argument("--seed", type=int, default=d.seed, help=f"seed of the episode draws (default {d.seed})")
-    p.add_argument("--k-min", type=float, default=0.5, metavar="M", help="lower bound of the prior uncertainty K (m)")
-    p.add_argument("--k-max", type=float, default=6.0, metavar="M", help="upper bound of the prior uncertainty K (m)")
+    _k_range_options(p)
     p.add_argument("--backend", choices=("serial", "process"), default=d.backend, help="how episodes are run")
     p.add_argument("--workers", type=int, default=d.workers, metavar="W", help="worker processes for the process backend")
     p.add_argument("--out", type=Path, default=Path("calibration.json"), metavar="FILE",
@@ -222,11 +251,7 @@ def _add_train(sub: argparse._SubParsersAction) -> None:
 def _episode_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seed", type=int, default=0, help="benchmark seed: the episode is drawn from the stream [seed, episode]")
     p.add_argument("--episode", type=int, default=0, metavar="I", help="episode index within the run (default 0)")
-    p.add_argument("--k-min", type=float, default=0.5, metavar="M", help="lower bound of the prior uncertainty K (m)")
-    p.add_argument("--k-max", type=float, default=6.0, metavar="M", help="upper bound of the prior uncertainty K (m)")
-    p.add_argument("--prior-failure-rate", type=float, default=0.0, metavar="P", help="probability of a catastrophic prior failure")
-    p.add_argument("--targets", type=int, default=1, metavar="N", help="candidate PVPs per episode; reaching any is success")
-    p.add_argument("--no-furnish", action="store_true", help="do not add furniture to real maps")
+    _protocol_options(p)
 
 
 def _add_render(sub: argparse._SubParsersAction) -> None:
@@ -245,18 +270,18 @@ def _add_render(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=_render)
 
 
-def _episode_config(args: argparse.Namespace):  # -> alcon.sim.episodes.EpisodeConfig
-    from alcon.sim.episodes import EpisodeConfig
+def _episode_run(args: argparse.Namespace, workspace: str):  # -> alcon.eval.runner.RunConfig
+    """The one-workspace run of the options of :func:`_episode_options`, whose episode ``--episode`` is drawn."""
+    from alcon.eval.runner import RunConfig
 
     if args.episode < 0:
         raise AlconError(f"--episode must be >= 0, got {args.episode}")
-    return EpisodeConfig(
-        k_min_m=args.k_min, k_max_m=args.k_max, prior_failure_rate=args.prior_failure_rate, n_targets=args.targets
-    )
+    episode, furnish_seed, robot = _protocol(args)
+    return RunConfig((workspace,), args.seed, episode, furnish_seed, robot)
 
 
 def _render(args: argparse.Namespace) -> int:
-    from alcon.eval.runner import RunConfig, episode_spec
+    from alcon.eval.runner import episode_spec
     from alcon.planners.registry import parse_planners
     from alcon.viz.render import render_episode
 
@@ -266,9 +291,8 @@ def _render(args: argparse.Namespace) -> int:
     planner = names[0]
     if args.size < 64:
         raise AlconError(f"--size must be >= 64, got {args.size}")
-    furnish_seed = None if args.no_furnish else 0
     _check_workspaces([args.workspace])
-    config = RunConfig((args.workspace,), args.seed, _episode_config(args), furnish_seed)
+    config = _episode_run(args, args.workspace)
     spec = episode_spec(config, args.episode)
     if spec is None:
         raise AlconError("no solvable episode (start and target) on this workspace", source=args.workspace)
@@ -282,6 +306,8 @@ def _render(args: argparse.Namespace) -> int:
 
 
 def _add_maps(sub: argparse._SubParsersAction) -> None:
+    from alcon.sim.episodes import EpisodeConfig
+
     p = sub.add_parser("maps", help="show and convert maps (ROS map_server YAML+PGM, plain PNG) and export priors",
                        description="Map tools: facts about a map, conversion between ROS map YAML+PGM and plain PNG "
                                    "occupancy images, and an episode's drifted prior map for RViz.")
@@ -314,19 +340,31 @@ def _add_maps(sub: argparse._SubParsersAction) -> None:
     prior.add_argument("--workspace", required=True, metavar="PATH", help="a map YAML file, or procedural:<seed>")
     prior.add_argument("--seed", type=int, default=0, help="benchmark seed: the episode is drawn from the stream [seed, episode]")
     prior.add_argument("--out", required=True, type=Path, metavar="PRIOR.yaml", help="output map YAML (the PGM is written beside it)")
-    prior.add_argument("--k", type=float, default=None, metavar="M", help="fix the prior uncertainty K (m); default K ~ U[0.5, 6]")
+    k_range = EpisodeConfig()
+    prior.add_argument("--k", type=float, default=None, metavar="M",
+                       help=f"fix the prior uncertainty K (m); default K ~ U[{k_range.k_min_m:g}, {k_range.k_max_m:g}]")
     prior.add_argument("--episode", type=int, default=0, metavar="I", help="episode index within the run (default 0)")
-    prior.add_argument("--prior-failure-rate", type=float, default=0.0, metavar="P", help="probability of a catastrophic prior failure")
+    prior.add_argument("--prior-failure-rate", type=float, default=k_range.prior_failure_rate, metavar="P",
+                       help="probability of a catastrophic prior failure")
     prior.add_argument("--no-furnish", action="store_true", help="do not add furniture to real maps")
     prior.set_defaults(func=_maps_prior)
+
+    from_log = maps.add_parser("from-log", help="make a workspace folder from a CARMEN laser log (FLASER / ROBOTLASER1)",
+                               description="Integrate a CARMEN log's laser scans at its corrected poses into the true map "
+                                           "(ROS YAML + PGM, 0.1 m), furnish it like a building floor, and write it with "
+                                           "its trajectory and scans into DIR, a folder --workspaces accepts.")
+    from_log.add_argument("log", type=Path, metavar="LOG", help="a CARMEN log, .log or .log.gz")
+    from_log.add_argument("--out", required=True, type=Path, metavar="DIR", help="output folder")
+    from_log.set_defaults(func=_maps_from_log)
 
 
 def _maps_show(args: argparse.Namespace) -> int:
     import json
 
+    from alcon.world.catalog import DEFAULT_FURNISH_SEED
     from alcon.world.map_tools import format_info, map_info
 
-    info = map_info(args.path, args.resolution, 0 if args.furnished else None, args.planning_resolution)
+    info = map_info(args.path, args.resolution, DEFAULT_FURNISH_SEED if args.furnished else None, args.planning_resolution)
     print(json.dumps(info, indent=1) if args.json else format_info(info))
     return 0
 
@@ -344,25 +382,34 @@ def _maps_convert(args: argparse.Namespace) -> int:
     return 0
 
 
+def _maps_from_log(args: argparse.Namespace) -> int:
+    from alcon.world.log_workspace import write_log_workspace
+
+    print(write_log_workspace(args.log, args.out).describe())
+    return 0
+
+
 def _maps_prior(args: argparse.Namespace) -> int:
     """Episode I of a benchmark run with --seed on this one workspace (the stream [seed, I]); K fixed by --k."""
     from alcon.eval.runner import RunConfig, episode_spec, scene_for
     from alcon.sim.episodes import EpisodeConfig
     from alcon.sim.prior import check_prior_path, write_prior_map
+    from alcon.world.catalog import DEFAULT_FURNISH_SEED
 
     out = check_prior_path(args.out)  # refused before the episode is drawn, which may take seconds
     if args.episode < 0:
         raise AlconError(f"--episode must be >= 0, got {args.episode}")
-    furnish_seed = None if args.no_furnish else 0
+    furnish_seed = None if args.no_furnish else DEFAULT_FURNISH_SEED
     _check_workspaces([args.workspace])
     if args.k is None:
         config = EpisodeConfig(prior_failure_rate=args.prior_failure_rate)
     else:
         config = EpisodeConfig(k_min_m=args.k, k_max_m=args.k, prior_failure_rate=args.prior_failure_rate)
-    spec = episode_spec(RunConfig((args.workspace,), args.seed, config, furnish_seed), args.episode)
+    run = RunConfig((args.workspace,), args.seed, config, furnish_seed)
+    spec = episode_spec(run, args.episode)
     if spec is None:
         raise AlconError("no solvable episode (start and target) on this workspace", source=args.workspace)
-    print(write_prior_map(spec, scene_for(args.workspace, furnish_seed), out).describe())
+    print(write_prior_map(spec, scene_for(args.workspace, furnish_seed, run.robot), out).describe())
     return 0
 
 

@@ -25,8 +25,14 @@ SPEC_COLUMNS = (
 )
 EPISODE_COLUMNS = [c for c in SPEC_COLUMNS[:18] if c != "planner"] + ["shortest_m"]
 SUMMARY_KEYS = {"alcon_version", "seed", "episodes", "budget", "workspaces", "k_range_m", "prior_failure_rate", "planners", "paired",
-                "sets", "calibration"}
+                "sets", "calibration", "oracles", "decided_in_phase1", "phase2"}
 PLANNER_KEYS = {"n", "spl", "spl_ci95", "success_rate", "soft_spl", "dtg_m", "path_m", "decisions", "decision_ms_median"}
+
+
+def pair(paired: list[dict[str, object]], a: str, b: str) -> dict[str, object]:
+    """The record of a − b in summary.json's ``paired``."""
+    (found,) = [p for p in paired if (p["a"], p["b"]) == (a, b)]
+    return found
 
 
 def maps(shared_workspaces: Path) -> list[str]:
@@ -94,9 +100,11 @@ def test_summary_json_follows_the_schema(bench) -> None:
         assert PLANNER_KEYS <= set(p)
         assert p["n"] == 4
         assert len(p["spl_ci95"]) == 2 and p["spl_ci95"][0] <= p["spl"] <= p["spl_ci95"][1]
-    assert set(s["paired"]) == {"nf-rf", "oracle-rf", "oracle-nf"}
-    for p in s["paired"].values():
-        assert {"delta_spl", "ci95"} <= set(p) and len(p["ci95"]) == 2
+    assert [(p["a"], p["b"]) for p in s["paired"]] == [("nf", "rf"), ("oracle", "rf"), ("oracle", "nf")]
+    for p in s["paired"]:
+        assert {"a", "b", "delta_spl", "ci95", "n"} <= set(p) and len(p["ci95"]) == 2
+    assert s["oracles"] == ["oracle"]
+    assert list(s["phase2"]["planners"]) == list(PLANNERS) and len(s["phase2"]["paired"]) == 3
 
 
 def test_sqlite_has_one_row_per_episode_and_planner(bench) -> None:
@@ -129,8 +137,16 @@ def test_summary_agrees_with_the_rows(bench) -> None:
         assert s["planners"][p]["spl"] == pytest.approx(np.mean(spl[p]))
         assert s["planners"][p]["success_rate"] == pytest.approx(np.mean([r["success"] for r in mine]))
         assert s["planners"][p]["path_m"] == pytest.approx(np.mean([r["path_m"] for r in mine]))
-    assert s["paired"]["oracle-rf"]["delta_spl"] == pytest.approx(np.mean(np.subtract(spl["oracle"], spl["rf"])))
-    assert s["paired"]["nf-rf"]["delta_spl"] == pytest.approx(np.mean(np.subtract(spl["nf"], spl["rf"])))
+    assert pair(s["paired"], "oracle", "rf")["delta_spl"] == pytest.approx(np.mean(np.subtract(spl["oracle"], spl["rf"])))
+    assert pair(s["paired"], "nf", "rf")["delta_spl"] == pytest.approx(np.mean(np.subtract(spl["nf"], spl["rf"])))
+    # decided in phase 1: every planner's row a success within the first 5 decisions
+    early = {e for e in range(4) if all(r["success"] and r["decisions"] <= 5 for r in rows if r["episode"] == e)}
+    assert s["decided_in_phase1"] == len(early) and s["phase2"]["episodes"] == 4 - len(early)
+    for p in PLANNERS:
+        late = [r["spl"] for r in rows if r["planner"] == p and r["episode"] not in early]
+        assert s["phase2"]["planners"][p]["n"] == len(late)
+        if late:
+            assert s["phase2"]["planners"][p]["spl"] == pytest.approx(np.mean(late))
 
 
 def test_report_has_the_table_and_the_budget(bench) -> None:
@@ -142,7 +158,8 @@ def test_report_has_the_table_and_the_budget(bench) -> None:
         line = next(line for line in text.splitlines() if line.startswith(f"| {p} |"))
         assert f"| {s['planners'][p]['spl']:.3f} |" in line
     assert "**Budget:** at most 60 subgoal decisions or 150.0 m of path per episode" in text
-    assert "| nf-rf |" in text and "| oracle-nf |" in text
+    assert "| nf | rf |" in text and "| oracle | nf |" in text
+    assert f"## Phase 2 ({s['phase2']['episodes']} episodes; {s['decided_in_phase1']} decided in phase 1 left out)" in text
 
 
 def test_report_comes_with_png_figures(bench) -> None:
@@ -161,6 +178,7 @@ def test_benchmark_prints_the_table_and_the_budget(shared_workspaces: Path, tmp_
                  "--out", str(out), "--quiet", "--no-furnish"]) == 0
     printed = capsys.readouterr().out
     assert "| planner | n | SPL |" in printed and "\n| nf | 1 |" in printed
+    assert "Decided in phase 1: " in printed and "## Phase 2 (" in printed
     assert "budget: 60 decisions or 150.0 m per episode" in printed
 
 
@@ -189,12 +207,15 @@ def test_two_workspace_sets_get_a_block_each(shared_workspaces: Path, tmp_path: 
             assert block["planners"][p]["n"] == len(spl)
             if spl:
                 assert block["planners"][p]["spl"] == pytest.approx(np.mean(spl))
-        assert block["paired"]["nf-rf"]["n"] == block["episodes"]
-        assert f"### Set `{name}` ({block['episodes']} episodes)" in printed
-        assert f"## Set `{name}` ({block['episodes']} episodes)" in (out / "report.md").read_text()
+        assert pair(block["paired"], "nf", "rf")["n"] == block["episodes"]
+        heading = f"## Set `{name}` ({block['episodes']} episodes, {block['decided_in_phase1']} decided in phase 1)"
+        assert f"\n{heading}\n" in printed and f"\n{heading}\n" in (out / "report.md").read_text()
+        assert block["phase2"]["episodes"] == block["episodes"] - block["decided_in_phase1"]
     assert sum(b["episodes"] for b in s["sets"].values()) == 4
     assert s["calibration"]["used_by"] == [] and not s["calibration"]["fallback"]
-    assert "## All sets pooled" in printed and "| nf-rf |" in printed
+    assert sum(b["decided_in_phase1"] for b in s["sets"].values()) == s["decided_in_phase1"]
+    # printed: each planner against the best non-oracle and rf, one row per planner
+    assert "## All sets pooled" in printed and "| planner | − " in printed and "| nf | rf |" not in printed
 
 
 def test_shortest_is_recomputable_from_the_plain_maps(bench_plain, ell_from_map) -> None:

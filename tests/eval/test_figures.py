@@ -34,6 +34,7 @@ def header(k_range_m: tuple[float, float] = (0.5, 6.0), workspaces: Sequence[str
         "workspaces": list(workspaces), "k_range_m": list(k_range_m), "prior_failure_rate": 0.0, "n_targets": 1,
         "rf_decisions": 5, "furnish": {"enabled": True, "seed": 0}, "skipped_episodes": 0,
         "calibration": {"used_by": [], "file": "calibration.json", "sha256": None, "fallback": False, "problem": None},
+        "oracles": [],
     }
 
 
@@ -151,12 +152,13 @@ def test_the_report_has_a_block_per_workspace_set(tmp_path: Path, make_row: Call
     rows = [make_row(episode=i, planner=p, workspace=w, spl=s) for i, w in enumerate(maps) for p, s in (("rf", 0.2 + 0.1 * i), ("nf", 0.5))]
     summary = build_summary(header(workspaces=maps), ("rf", "nf"), rows)
     blocks = report.set_blocks(summary)
-    assert blocks[0] == "## Set `apartments` (2 episodes)"
+    assert blocks[0] == "## Set `apartments` (2 episodes, 0 decided in phase 1)"
     text = "\n".join(blocks)
     # apartments: rf 0.2, 0.3 -> 0.250; buildings: rf 0.4; nf − rf 0.25 and 0.1
     assert "| rf | 2 | 0.250 |" in text and "| rf | 1 | 0.400 |" in text
-    assert "| nf-rf | +0.250 |" in text and "| nf-rf | +0.100 |" in text
+    assert "| nf | rf | +0.250 |" in text and "| nf | rf | +0.100 |" in text
+    assert "### Phase 2 in `buildings` (1 episodes; 0 decided in phase 1 left out)" in text
     written = report.write_report(tmp_path, summary, rows).read_text()
-    assert "## Results (all sets pooled)" in written and "## Set `buildings` (1 episodes)" in written
+    assert "## Results (all sets pooled)" in written and "## Set `buildings` (1 episodes, 0 decided in phase 1)" in written
     apartments = [r for r in rows if "apartments" in r.workspace]
     assert report.set_blocks(build_summary(header(workspaces=maps[:2]), ("rf", "nf"), apartments)) == []  # one set: the pooled block

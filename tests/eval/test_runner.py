@@ -21,6 +21,7 @@ from alcon.eval.runner import RunConfig, episode_spec, run_episode
 from alcon.eval.store import NAMES, EpisodeStore
 from alcon.planners.episode import Step
 from alcon.sim.episodes import EpisodeConfig
+from alcon.sim.robot import RobotModel
 from alcon.sim.scene import ByteLru, Scene
 from alcon.world.grid import FREE, OCCUPIED, Grid
 from alcon.world.loader import load_workspace
@@ -216,14 +217,14 @@ def test_scenes_are_cached_within_a_byte_budget(tmp_path: Path, monkeypatch: pyt
     (tmp_path / "other.semantics.json").write_text((tmp_path / "corridor.semantics.json").read_text().replace("corridor", "other"))
     # A corridor scene holds 17 748 bytes: the grid and mask (1200 each), int16 ids (2400) and the
     # sensor's padded opacity (78 x 166); with its goal field (10 800) and region (2048), 30 596.
-    scenes: ByteLru[tuple[str, int | None], Scene] = ByteLru(2 * 17_748 + 1000, lambda s: s.nbytes)
+    scenes: ByteLru[tuple[str, int | None, RobotModel], Scene] = ByteLru(2 * 17_748 + 1000, lambda s: s.nbytes)
     monkeypatch.setattr(runner, "SCENES", scenes)
-    first = runner.scene_for(str(a), None)
+    first = runner.scene_for(str(a), None, RobotModel())
     assert first.nbytes == 17_748
-    assert runner.scene_for(str(b), None) is not first and len(scenes) == 2
+    assert runner.scene_for(str(b), None, RobotModel()) is not first and len(scenes) == 2
     first.goal_field([0])
-    assert runner.scene_for(str(a), None) is first and first.nbytes == 30_596
-    assert list(scenes) == [(str(a), None)]  # 30 596 + 17 748 > 36 496: the other scene went
+    assert runner.scene_for(str(a), None, RobotModel()) is first and first.nbytes == 30_596
+    assert list(scenes) == [(str(a), None, RobotModel())]  # 30 596 + 17 748 > 36 496: the other scene went
     assert scenes.nbytes == 30_596
 
 
@@ -232,3 +233,21 @@ def test_an_episode_first_draws_the_workspace_it_is_on() -> None:
     for e in range(4):
         spec = episode_spec(config, e)
         assert spec is not None and runner.first_workspace(config, e) == spec.workspace
+
+
+def test_the_robot_radius_reaches_the_scene_the_planners_and_the_rows() -> None:
+    """A 0.3 m robot runs other episodes than the 0.18 m default, and keeps its clearance."""
+    from scipy import ndimage
+
+    wide = RunConfig(("procedural:2",), 5, robot=RobotModel(radius_m=0.3))
+    spec = episode_spec(wide, 0)
+    assert spec is not None
+    stood: list[tuple[int, int]] = []
+    row = run_episode(wide, spec, "nf", trace=lambda step: stood.extend(step.sim.trajectory[len(stood):]))
+    # Pinned: the default robot's episode 0 starts at (85, 122), l 7.252691 m, path 56.930361 m, 16 decisions.
+    assert spec.start_cell == (84, 117) and spec.shortest_m == pytest.approx(7.204163, abs=1e-6)
+    assert (row.path_m, row.decisions, row.success) == (pytest.approx(39.591883, abs=1e-6), 10, 1)
+    scene = runner.scene_for(spec.workspace, wide.furnish_seed, wide.robot)
+    clearance_m = ndimage.distance_transform_edt(scene.grid.cells == FREE) * scene.grid.resolution_m
+    cells = np.array(stood)
+    assert clearance_m[cells[:, 0], cells[:, 1]].min() >= 0.3

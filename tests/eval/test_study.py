@@ -80,6 +80,8 @@ def test_k_sweep_bins_a_non_default_k_range(tmp_path: Path) -> None:
     summary = json.loads((tmp_path / "k" / "benchmark" / "summary.json").read_text())
     assert summary["k_range_m"] == [1.0, 10.0]
     assert f"| {summary['planners']['nf']['spl']:.3f} |" in row_line(text, "nf")
+    phase2 = f"## Phase 2 ({summary['phase2']['episodes']} episodes; {summary['decided_in_phase1']} decided in phase 1 left out)"
+    assert f"| {summary['phase2']['planners']['nf']['spl']:.3f} |" in row_line(text, "nf", phase2)
     # w_ALC at the bin centres 1.5, 3, 6 and 9 m: the linear rule with K_max = 10 m is 1 - K/10.
     assert record["w_alc"]["k_m"] == [1.5, 3.0, 6.0, 9.0]
     assert record["w_alc"]["linear"] == pytest.approx([0.85, 0.7, 0.4, 0.1])
@@ -113,8 +115,10 @@ def test_prior_failure_reports_each_rate_from_its_benchmark(tmp_path: Path) -> N
         assert line.endswith(f"| {(first - last) / first:+.1%} |" if first else "| n/a |")
     for r in ("0", "0.5"):
         assert f"## rate {r}: paired differences" in text
-    delta = summaries[0.5]["paired"]["nf-rf"]
-    assert f"| nf-rf | {delta['delta_spl']:+.3f} | [{delta['ci95'][0]:+.3f}, {delta['ci95'][1]:+.3f}] |" in text
+    (delta,) = [p for p in summaries[0.5]["paired"] if (p["a"], p["b"]) == ("nf", "rf")]
+    assert f"| nf | rf | {delta['delta_spl']:+.3f} | [{delta['ci95'][0]:+.3f}, {delta['ci95'][1]:+.3f}] | 2 |" in text
+    p2 = summaries[0.5]["phase2"]
+    assert f"### rate 0.5: Phase 2 ({p2['episodes']} episodes; {summaries[0.5]['decided_in_phase1']} decided in phase 1 left out)" in text
     # The same episodes' seeds at every rate: starts, targets, PVPs and K agree; only the predictions may differ.
     starts = {}
     for r in (0.0, 0.5):

@@ -67,7 +67,7 @@ def decision(cells: np.ndarray, centres: list[tuple[int, int]], view_m: np.ndarr
     seen = seen_west_of(0) if view_m is None else view_m
     obs = Observation(grid, (slice(0, rows), slice(0, cols)), ROBOT, xy(ROBOT), 0.0, (), ("bed",) * len(centres), prior, 5,
                       np.array([ROBOT]), seen)
-    return Decision(obs)
+    return Decision(obs, RobotModel())
 
 
 def plan(

@@ -26,6 +26,7 @@ from alcon.sim.detection import Detection
 from alcon.sim.episodes import EpisodeSpec, TargetSpec
 from alcon.sim.observation import Observation
 from alcon.sim.prior import Drift, Prior
+from alcon.sim.robot import RobotModel
 from alcon.world.geodesic import GridGraph
 from alcon.world.grid import FREE, OCCUPIED, UNKNOWN, Grid
 from alcon.world.traversability import main_component, traversable_mask
@@ -76,7 +77,7 @@ def truth(pvp: tuple[int, int], box_xy: tuple[float, float] = (2.0, 0.3), box_si
 
 
 def decision_at(robot: tuple[int, int], **kw) -> Decision:
-    return Decision(observation(corridor_cells(), robot, **kw))
+    return Decision(observation(corridor_cells(), robot, **kw), RobotModel())
 
 
 def test_the_hand_drawn_map_has_the_two_frontiers() -> None:
@@ -111,7 +112,7 @@ def test_nf_cost_weights_are_configurable() -> None:
     for p in (near, big):
         p.reset(d.obs, np.random.default_rng(0))
     assert near.plan(d).subgoal == Subgoal(WEST_GOAL)
-    assert big.plan(Decision(observation(corridor_cells(), (5, 10)))).subgoal == Subgoal(EAST_GOAL)
+    assert big.plan(Decision(observation(corridor_cells(), (5, 10)), RobotModel())).subgoal == Subgoal(EAST_GOAL)
 
 
 class _FakeDecision:
@@ -163,7 +164,7 @@ def test_rf_sequence_follows_its_rng() -> None:
 
 
 def test_blacklisted_frontiers_are_skipped() -> None:
-    d = Decision(observation(corridor_cells(), (5, 16)), blacklist=[(6, 30)])  # within 2 cells of the east frontier
+    d = Decision(observation(corridor_cells(), (5, 16)), RobotModel(), blacklist=[(6, 30)])  # within 2 cells of the east frontier
     assert [tuple(f.goal) for f in d.frontiers] == [WEST_GOAL]
     nf = NearestFrontier()
     nf.reset(d.obs, np.random.default_rng(0))
@@ -173,7 +174,7 @@ def test_blacklisted_frontiers_are_skipped() -> None:
 def test_no_frontier_no_subgoal() -> None:
     cells = np.full((9, 9), OCCUPIED, dtype=np.uint8)
     cells[1:8, 1:8] = FREE
-    d = Decision(observation(cells, (4, 4)))
+    d = Decision(observation(cells, (4, 4)), RobotModel())
     assert d.frontiers == []
     for planner in (RandomFrontier(), NearestFrontier()):
         planner.reset(d.obs, np.random.default_rng(0))
@@ -181,7 +182,7 @@ def test_no_frontier_no_subgoal() -> None:
 
 
 def test_window_restricts_the_work_and_keeps_global_cells() -> None:
-    d = Decision(observation(corridor_cells(), (5, 16), window=(slice(0, 11), slice(0, 34))))
+    d = Decision(observation(corridor_cells(), (5, 16), window=(slice(0, 11), slice(0, 34))), RobotModel())
     assert {tuple(f.goal) for f in d.frontiers} == {WEST_GOAL, EAST_GOAL}
     path = d.path_to(EAST_GOAL)
     assert tuple(path[0]) == (5, 16) and tuple(path[-1]) == EAST_GOAL and len(path) == 16
@@ -288,7 +289,7 @@ def on_a_true_shortest_path(cell: tuple[int, int]) -> bool:
 
 def test_oracle_map_drives_the_true_path_as_far_as_the_internal_map_knows_it() -> None:
     planner = oracle_map()
-    d = Decision(observation(seen_up_to(split_room(), 24), (3, 10), labels=("mug",)))
+    d = Decision(observation(seen_up_to(split_room(), 24), (3, 10), labels=("mug",)), RobotModel())
     planner.reset(d.obs, np.random.default_rng(0))
     choice = planner.plan(d)
     assert choice.reason == "approach target" and choice.cell is not None
@@ -304,7 +305,7 @@ def test_oracle_map_drives_the_true_path_as_far_as_the_internal_map_knows_it() -
 
 def test_oracle_map_goes_to_the_pvp_when_the_map_is_known() -> None:
     planner = oracle_map()
-    d = Decision(observation(split_room(), (3, 10), labels=("mug",)))
+    d = Decision(observation(split_room(), (3, 10), labels=("mug",)), RobotModel())
     planner.reset(d.obs, np.random.default_rng(0))
     goal = planner.plan(d).subgoal
     # the PVP (3, 30), facing the landmark box x 2.9..3.2, y 0.6..0.9: its point nearest (3.05, 0.35)
@@ -316,7 +317,7 @@ def test_oracle_map_goes_to_the_pvp_when_the_map_is_known() -> None:
 
 def test_oracle_map_ignores_other_instances_of_the_label() -> None:
     planner = oracle_map()
-    d = Decision(observation(split_room(), (3, 10), detections=(mug(1.55, 0.75),), labels=("mug",)))
+    d = Decision(observation(split_room(), (3, 10), detections=(mug(1.55, 0.75),), labels=("mug",)), RobotModel())
     planner.reset(d.obs, np.random.default_rng(0))
     assert planner.plan(d).cell == (3, 30)
 

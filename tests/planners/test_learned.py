@@ -23,6 +23,7 @@ from alcon.planning.decision import Decision  # noqa: E402
 from alcon.semantics.embeddings import TableSimilarity  # noqa: E402
 from alcon.sim.observation import Observation  # noqa: E402
 from alcon.sim.prior import Drift, Prior  # noqa: E402
+from alcon.sim.robot import RobotModel  # noqa: E402
 from alcon.world.grid import FREE, OCCUPIED, UNKNOWN, Grid  # noqa: E402
 
 ROBOT = (25, 80)
@@ -41,7 +42,7 @@ def decision(pred_cell: tuple[float, float], k_m: float = 1.0) -> Decision:
     prior = Prior(grid, Drift((0.0, 0.0), (0.0, 0.0), 0.0), (xy(pred_cell),), (k_m,))
     obs = Observation(grid, (slice(0, 51), slice(0, 161)), ROBOT, xy(ROBOT), 0.0, (), ("toilet",), prior, 5,
                       np.array([ROBOT]), np.full(grid.shape, np.inf))
-    return Decision(obs)
+    return Decision(obs, RobotModel())
 
 
 def test_snap_takes_the_frontier_cell_nearest_the_point() -> None:

@@ -6,13 +6,48 @@ import pytest
 
 from alcon.errors import AlconError
 from alcon.learning.fusion import RULES
-from alcon.planners.registry import CALIBRATED, PLANNER_NAMES, PLANNERS, RULE_VARIANTS, make_planner, parse_planners
+from alcon.planners.registry import CALIBRATED, PLANNER_NAMES, PLANNERS, RULE_VARIANTS, make_planner, needs_truth, parse_planners
 from alcon.sim.episodes import EpisodeConfig
+from alcon.sim.robot import RobotModel
 
 
 def test_every_name_and_variant_is_registered_once() -> None:
     assert set(PLANNERS) == set(PLANNER_NAMES) | set(RULE_VARIANTS)
     assert RULE_VARIANTS == tuple(f"alcon:{r}" for r in RULES)
+    # The default set is the entries' declared property: the nine planners, not the rule variants.
+    assert PLANNER_NAMES == ("rf", "nf", "tfp", "on", "alc", "alcon", "alcon+", "oracle", "oracle-map")
+    assert not any(PLANNERS[v].default for v in RULE_VARIANTS)
+
+
+def test_only_the_oracles_declare_that_they_need_the_truth() -> None:
+    assert [n for n in PLANNERS if needs_truth(n)] == ["oracle", "oracle-map"]
+    with pytest.raises(AlconError, match="the oracle planner needs the episode's truth"):
+        make_planner("oracle")
+    with pytest.raises(AlconError, match="unknown planner 'astar'"):
+        needs_truth("astar")
+
+
+def test_the_truth_reaches_only_a_factory_whose_class_declares_it(monkeypatch: pytest.MonkeyPatch) -> None:
+    from dataclasses import replace
+
+    from alcon.planners import registry
+    from alcon.planners.geometric import RandomFrontier
+
+    seen: list[object] = []
+
+    def spy(**kw: object) -> RandomFrontier:
+        seen.append(kw["truth"])
+        return RandomFrontier()
+
+    monkeypatch.setitem(registry.PLANNERS, "rf", replace(PLANNERS["rf"], factory=spy))
+    make_planner("rf", truth="the truth")  # type: ignore[arg-type]
+    assert seen == [None]
+
+
+def test_the_robot_model_reaches_alcon_plus() -> None:
+    pytest.importorskip("torch")
+    wide = RobotModel(radius_m=0.35)
+    assert make_planner("alcon+", robot=wide).robot is wide  # type: ignore[attr-defined]
 
 
 @pytest.mark.parametrize("name", ["rf", "nf"])
@@ -73,9 +108,9 @@ def test_true_graphs_are_cached_within_a_byte_budget(monkeypatch: pytest.MonkeyP
 
     graphs = ByteLru(1, registry._true_graph_bytes)  # one byte: only the newest stays
     monkeypatch.setattr(registry, "TRUE_GRAPHS", graphs)
-    grid, graph = registry.true_graph("procedural:0", None)
+    grid, graph = registry.true_graph("procedural:0", None, RobotModel())
     # A map's entry is its uint8 grid plus the graph's bool mask: 2 bytes a cell.
     assert graphs.nbytes == 2 * grid.cells.size and graph.mask.shape == grid.shape
-    assert registry.true_graph("procedural:0", None)[1] is graph
-    registry.true_graph("procedural:1", None)
-    assert list(graphs) == [("procedural:1", None)]
+    assert registry.true_graph("procedural:0", None, RobotModel())[1] is graph
+    registry.true_graph("procedural:1", None, RobotModel())
+    assert list(graphs) == [("procedural:1", None, RobotModel())]

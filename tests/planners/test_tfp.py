@@ -16,6 +16,7 @@ from alcon.semantics.score_map import on_score_map
 from alcon.sim.detection import Detection
 from alcon.sim.observation import Observation
 from alcon.sim.prior import Drift, Prior
+from alcon.sim.robot import RobotModel
 from alcon.world.grid import FREE, OCCUPIED, UNKNOWN, Grid
 
 # A 4 m x 12 m hall (rows 10-49, cols 40-160 of a 6 m x 20 m grid), walled above and below, open
@@ -56,7 +57,7 @@ def _det(label: str, xy, kind: str = "object", sid: int = 0, size=(0.6, 0.6)) ->
 
 def _plan(planner: TrainingFreePlanner, obs: Observation, seed: int = 0):
     planner.reset(obs, np.random.default_rng(seed))
-    decision = Decision(obs)
+    decision = Decision(obs, RobotModel())
     return planner.plan(decision), decision
 
 
@@ -70,7 +71,7 @@ def real(tmp_path_factory: pytest.TempPathFactory) -> Similarity:
 
 
 def test_hall_has_two_equal_frontiers() -> None:
-    d = Decision(_obs())
+    d = Decision(_obs(), RobotModel())
     fr = sorted(d.frontiers, key=lambda f: f.centroid[1])
     assert len(fr) == 2
     assert fr[0].size_m == pytest.approx(fr[1].size_m) and fr[0].distance_m == pytest.approx(fr[1].distance_m)

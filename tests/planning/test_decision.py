@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 
 from alcon.planning.decision import Decision, Subgoal, _window_with
+from alcon.sim.robot import RobotModel
 
 SQRT2 = math.sqrt(2.0)
 
@@ -30,7 +31,7 @@ def decision_of(text_map: Callable[[list[str]], np.ndarray], make_observation: C
     """``decision_of(rows, robot, window=None, **decision_kw)``: the Decision on a text map."""
 
     def build(rows: list[str], robot: tuple[int, int], window: tuple[slice, slice] | None = None, **kw: Any) -> Decision:
-        return Decision(make_observation(text_map(rows), robot, window=window), **kw)
+        return Decision(make_observation(text_map(rows), robot, window=window), kw.pop("robot_model", RobotModel()), **kw)
 
     return build
 

@@ -39,6 +39,7 @@ from hypothesis import strategies as st  # noqa: E402
 from hypothesis.extra import numpy as hnp  # noqa: E402
 
 from alcon.errors import AlconError  # noqa: E402
+from alcon.sim.robot import RobotModel  # noqa: E402
 from alcon.world.grid import FREE, OCCUPIED, UNKNOWN, Grid, GridFrame  # noqa: E402
 from alcon.world.map_io import RosMap, read_ros_map  # noqa: E402
 
@@ -486,7 +487,7 @@ def _plan(case: dict[str, Any], target: str | None = None) -> None:
     try:
         planner = make_planner(case["planner"], truth=_truth(case, frame, pvp_xy, pred))  # only the oracle reads it
         planner.reset(obs, np.random.default_rng(case["seed"]))
-        decision = Decision(obs, blacklist=case["blacklist"])
+        decision = Decision(obs, RobotModel(), blacklist=case["blacklist"])
         choice = planner.plan(decision)
     except AlconError:
         return

@@ -12,6 +12,7 @@ from alcon.errors import AlconError
 from alcon.eval.runner import RunConfig, episode_spec, scene_for
 from alcon.sim.episodes import EpisodeConfig
 from alcon.sim.prior import check_prior_path, write_prior_map
+from alcon.sim.robot import RobotModel
 from alcon.world.map_io import read_ros_map, rosmap_to_grid
 
 
@@ -19,7 +20,7 @@ def test_write_prior_map_is_the_episodes_drifted_map(tmp_path: Path) -> None:
     out = tmp_path / "prior.yaml"
     spec = episode_spec(RunConfig(("procedural:3",), 7, EpisodeConfig(k_min_m=2.0, k_max_m=2.0)), 1)
     assert spec is not None and spec.targets[0].k_m == 2.0
-    scene = scene_for("procedural:3", 0)
+    scene = scene_for("procedural:3", 0, RobotModel())
     result = write_prior_map(spec, scene, out)
     assert result.yaml_path == out and result.spec is spec
     assert out.is_file() and (tmp_path / "prior.pgm").is_file()
@@ -46,7 +47,8 @@ def test_cli_prior(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     # The episode is the benchmark's: episode 0 of seed 3 on this one workspace, K fixed at 1.5 m.
     spec = episode_spec(RunConfig(("procedural:1",), 3, EpisodeConfig(k_min_m=1.5, k_max_m=1.5)), 0)
     assert spec is not None
-    np.testing.assert_array_equal(rosmap_to_grid(read_ros_map(out)).cells, spec.prior(scene_for("procedural:1", 0)).grid.cells)
+    scene = scene_for("procedural:1", 0, RobotModel())
+    np.testing.assert_array_equal(rosmap_to_grid(read_ros_map(out)).cells, spec.prior(scene).grid.cells)
     assert main(["maps", "prior", "--workspace", "procedural:1", "--seed", "3", "--out", str(tmp_path / "p.pgm")]) == 2
     assert main(["maps", "prior", "--workspace", "procedural:1", "--seed", "3", "--out", str(out), "--k", "-1"]) == 2
     assert main(["maps", "prior", "--workspace", "procedural:x", "--seed", "3", "--out", str(out)]) == 2

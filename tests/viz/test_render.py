@@ -55,7 +55,7 @@ def test_frames_have_one_size_and_show_the_layers(episode):
     assert len(states) == row.decisions + 1
     assert [s.decision for s in states] == list(range(row.decisions + 1))
     assert states[-1].final and states[-1].subgoal is None and not any(s.final for s in states[:-1])
-    scene = scene_for(spec.workspace, config.furnish_seed)
+    scene = scene_for(spec.workspace, config.furnish_seed, config.robot)
     prior = spec.prior(scene)
     canvas = render.EpisodeCanvas(scene, spec, prior, "rf", render.episode_crop(scene, spec, prior, states))
     first, last = canvas.draw(states[0]), canvas.draw(states[-1])
@@ -69,7 +69,7 @@ def test_frames_have_one_size_and_show_the_layers(episode):
 
 def test_cell_to_pixel_puts_the_robot_where_it_is(episode):
     config, spec = episode
-    scene = scene_for(spec.workspace, config.furnish_seed)
+    scene = scene_for(spec.workspace, config.furnish_seed, config.robot)
     canvas = render.EpisodeCanvas(scene, spec, spec.prior(scene), "x", max_px=400)
     h, w = scene.grid.shape
     assert canvas.cell_px((0, 0)) == pytest.approx([0.5 * canvas.scale, (h - 0.5) * canvas.scale])
@@ -80,10 +80,10 @@ def test_cell_to_pixel_puts_the_robot_where_it_is(episode):
 
 def test_score_overlay_is_cropped_and_drawn(episode):
     config, spec = episode
-    scene = scene_for(spec.workspace, config.furnish_seed)
+    scene = scene_for(spec.workspace, config.furnish_seed, config.robot)
     sim = Simulation(scene, spec, config.episode, np.random.default_rng(0))
     sim.scan()
-    decision = Decision(sim.observation())
+    decision = Decision(sim.observation(), scene.robot)
     score = np.zeros(scene.grid.shape, np.uint8)
     score[sim.cell] = 200  # the robot's cell is inside the known window
     hot_state = render.snapshot(sim, decision, None, score=score)

@@ -32,12 +32,14 @@ from alcon._extras import require
 from alcon.envs import APARTMENTS_ID, BUILDINGS_ID, ENV_ID, ENV_IDS, register_envs
 from alcon.errors import AlconError
 from alcon.eval.metrics import soft_spl, spl
-from alcon.eval.runner import RunConfig, episode_spec, scene_for
+from alcon.eval.runner import SAMPLE_ATTEMPTS, RunConfig, episode_spec, scene_for
 from alcon.planners.episode import EpisodeStepper
 from alcon.planning.decision import Subgoal
 from alcon.sim.episodes import EpisodeConfig, EpisodeSpec, sample_episode
 from alcon.sim.observation import Observation
+from alcon.sim.robot import RobotModel
 from alcon.sim.simulation import Simulation
+from alcon.world.catalog import DEFAULT_FURNISH_SEED, PROCEDURAL_PREFIX
 from alcon.world.grid import FREE, OCCUPIED, RESOLUTION_M, UNKNOWN
 
 try:
@@ -62,8 +64,6 @@ PROGRESS_WEIGHT: float = 0.1
 """Weight of the progress shaping term of the reward."""
 MAX_COORD_M: float = 10_000.0
 """Bound of the map-frame coordinates in the observation (m); no floor plan comes near it."""
-SAMPLE_ATTEMPTS: int = 50
-"""Workspace draws per reset before giving up."""
 
 MAP_FREE: int = 255
 """``internal_map`` value of a free cell."""
@@ -105,7 +105,7 @@ def resolve_workspaces(workspaces: str | Path | Sequence[str | Path] | None, sub
     names: list[str] = []
     files: list[str | Path] = []
     for w in workspaces:
-        if str(w).startswith("procedural:"):
+        if str(w).startswith(PROCEDURAL_PREFIX):
             names.append(str(w))
         else:
             files.append(w)
@@ -254,7 +254,8 @@ class LdAlcEnv(gym.Env[dict[str, Any], NDArray[np.float32]]):
     list of any id. For the shared-data ids, a missing folder makes ``gymnasium.make`` raise
     :class:`~alcon.errors.AlconError`. Other keyword arguments: ``episode`` (an
     :class:`EpisodeConfig`) or ``k_min``, ``k_max``, ``prior_failure_rate``, ``n_targets``;
-    ``window_cells``; ``action_scale_m``; ``progress_weight``; ``rf_warmup``; ``furnish_seed``
+    ``window_cells``; ``action_scale_m``; ``progress_weight``; ``rf_warmup``; ``robot`` (a
+    :class:`~alcon.sim.robot.RobotModel`: radius, camera, detector); ``furnish_seed``
     (furniture for real maps, as in the benchmark; None for none); ``score_map`` (``"auto"``,
     ``"tfp"``, ``"none"``, or a callable ``Observation -> uint8 array`` of the map's shape) and
     ``similarity`` (the label similarity the TFP score map uses; default the MiniLM model).
@@ -276,7 +277,8 @@ class LdAlcEnv(gym.Env[dict[str, Any], NDArray[np.float32]]):
         action_scale_m: float | None = None,
         progress_weight: float = PROGRESS_WEIGHT,
         rf_warmup: bool = False,
-        furnish_seed: int | None = 0,
+        robot: RobotModel | None = None,
+        furnish_seed: int | None = DEFAULT_FURNISH_SEED,
         score_map: str | Callable[[Observation], Any] = "auto",
         similarity: Any = None,
         render_mode: str | None = None,
@@ -299,6 +301,7 @@ class LdAlcEnv(gym.Env[dict[str, Any], NDArray[np.float32]]):
         }
         self.config: EpisodeConfig = replace(config, **overrides) if overrides else config
         self.workspaces: tuple[str, ...] = resolve_workspaces(workspaces, subset)
+        self.robot: RobotModel = robot if robot is not None else RobotModel()
         self.furnish_seed = furnish_seed
         self.window_cells = int(window_cells)
         self.action_scale_m: float = float(action_scale_m)
@@ -346,7 +349,7 @@ class LdAlcEnv(gym.Env[dict[str, Any], NDArray[np.float32]]):
         rng = self.np_random
         for _ in range(SAMPLE_ATTEMPTS):
             name = workspace if workspace is not None else self.workspaces[int(rng.integers(len(self.workspaces)))]
-            spec = sample_episode(scene_for(name, self.furnish_seed), self.config, rng, episode=0, seed=0)
+            spec = sample_episode(scene_for(name, self.furnish_seed, self.robot), self.config, rng, episode=0, seed=0)
             if spec is not None:
                 return spec
         where = workspace if workspace is not None else f"{len(self.workspaces)} workspace(s)"
@@ -363,14 +366,16 @@ class LdAlcEnv(gym.Env[dict[str, Any], NDArray[np.float32]]):
         if isinstance(run, RunConfig):
             if run.episode != self.config:
                 raise AlconError("the RunConfig's episode config differs from the env's; make the env with episode=run.episode")
+            if run.robot != self.robot:
+                raise AlconError("the RunConfig's robot differs from the env's; make the env with robot=run.robot")
             return run, int(index)
         if isinstance(run, bool) or not isinstance(run, (int, np.integer)):
             raise AlconError(f"the benchmark run must be a RunConfig or an int seed, got {run!r}")
-        return RunConfig(self.workspaces, int(run), self.config, self.furnish_seed), int(index)
+        return RunConfig(self.workspaces, int(run), self.config, self.furnish_seed, self.robot), int(index)
 
     def _start(self, spec: EpisodeSpec, furnish_seed: int | None, sim_rng: np.random.Generator, planner_rng: np.random.Generator) -> None:
         """Set up the episode, do the start scan and, with ``rf_warmup``, phase 1."""
-        scene = scene_for(spec.workspace, furnish_seed)
+        scene = scene_for(spec.workspace, furnish_seed, self.robot)
         self._spec = spec
         self.sim = Simulation(scene, spec, self.config, sim_rng)
         self.stepper = EpisodeStepper(self.sim, planner_rng)
@@ -403,8 +408,7 @@ class LdAlcEnv(gym.Env[dict[str, Any], NDArray[np.float32]]):
             spec = episode_spec(run, index)
             if spec is None:
                 raise AlconError(f"benchmark episode {index} of seed {run.seed} is skipped: no solvable episode")
-            streams = (np.random.default_rng([spec.seed, spec.episode, k]) for k in (1, 2))  # run_episode's
-            self._start(spec, run.furnish_seed, *streams)
+            self._start(spec, run.furnish_seed, spec.sim_rng(), spec.planner_rng())  # run_episode's streams
             if self._done:
                 raise AlconError(f"benchmark episode {index} of seed {run.seed} ended during phase 1: no decision is left")
         else:

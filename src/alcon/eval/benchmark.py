@@ -38,7 +38,7 @@ from alcon.eval.runner import RunConfig, episode_spec, first_workspace, run_epis
 from alcon.eval.store import EpisodeStore
 from alcon.eval.summary import CalibrationInfo, Summary, SummaryHeader, build_summary
 from alcon.learning.calibration import CalibrationWarning, calibration_or_fallback
-from alcon.planners.registry import CALIBRATED
+from alcon.planners.registry import CALIBRATED, needs_truth
 
 Job = tuple[int, tuple[str, ...]]
 
@@ -252,6 +252,7 @@ def run_benchmark(config: BenchmarkConfig) -> Summary:
         "furnish": {"enabled": config.run.furnish_seed is not None, "seed": config.run.furnish_seed},
         "skipped_episodes": len(skipped),
         "calibration": calibration,
+        "oracles": [p for p in config.planners if needs_truth(p)],
     }
     summary = build_summary(header, config.planners, rows)
     # Both outputs are written to a temporary file and renamed into place (alcon._io): a kill

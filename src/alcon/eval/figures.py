@@ -1,6 +1,7 @@
 """The benchmark's PNG figures for ``report.md`` (SPEC §13, §11 "SPL-vs-K curve").
 
-- ``spl_bar.png``: mean SPL per planner, with the 95% bootstrap CI of ``summary.json`` as whiskers.
+- ``spl_bar.png``: mean SPL per planner over all episodes and over the phase-2 ones (those not
+  decided in phase 1, SPEC §5), with the 95% bootstrap CIs of ``summary.json`` as whiskers.
 - ``spl_vs_k.png``: mean SPL per planner in bins of the prior uncertainty K (:func:`k_bins_m` of
   the run's K range, ``k_range_m``: 0.5–1, 1–2, 2–4 and 4–6 m for the default 0.5–6 m; an episode's
   K is that of its first candidate, ``k_m``), with a 95% percentile-bootstrap band per planner and
@@ -114,27 +115,36 @@ def _caption(summary: Summary) -> str:
 
 
 def spl_bar(out: Path, summary: Summary) -> Path:
-    """``spl_bar.png``: SPL per planner with 95% CI whiskers."""
+    """``spl_bar.png``: SPL per planner with 95% CI whiskers, over all episodes and, beside it, over
+    the episodes not decided in phase 1 (SPEC §5)."""
     figure_cls, _ = _matplotlib()
-    planners = summary["planners"]
-    names = list(planners)
-    spl = np.array([float(planners[p]["spl"]) for p in names], dtype=float)
-    ci = np.array([[float(v) for v in planners[p]["spl_ci95"]] for p in names], dtype=float).reshape(-1, 2)
-    fig = figure_cls(figsize=(max(4.0, 0.8 * len(names) + 2.0), 3.6))
+    names = list(summary["planners"])
+    phase2 = summary["phase2"]
+    groups = [(f"all {phase2['episodes'] + summary['decided_in_phase1']} episodes", summary["planners"], "#4C72B0"),
+              (f"phase 2 ({phase2['episodes']} episodes)", phase2["planners"], "#DD8452")]
+    fig = figure_cls(figsize=(max(4.0, 1.1 * len(names) + 2.0), 3.8))
     ax = fig.add_subplot()
     x = np.arange(len(names))
-    heights = np.nan_to_num(spl, nan=0.0)
-    lower = np.where(np.isfinite(ci[:, 0]), np.maximum(heights - ci[:, 0], 0.0), 0.0)
-    upper = np.where(np.isfinite(ci[:, 1]), np.maximum(ci[:, 1] - heights, 0.0), 0.0)
-    ax.bar(x, heights, color="#4C72B0", width=0.6)
-    ax.errorbar(x, heights, yerr=np.vstack([lower, upper]), fmt="none", ecolor="black", capsize=4, linewidth=1)
-    for xi, h, up, n in zip(x, heights, upper, (planners[p]["n"] for p in names), strict=True):
-        ax.text(xi, h + up + 0.01, f"{h:.2f} (n={n})", ha="center", va="bottom", fontsize=7)
+    width = 0.38
+    tops = [0.1]
+    for g, (label, planners, colour) in enumerate(groups):
+        spl = np.array([float(planners[p]["spl"]) for p in names], dtype=float)
+        ci = np.array([[float(v) for v in planners[p]["spl_ci95"]] for p in names], dtype=float).reshape(-1, 2)
+        heights = np.nan_to_num(spl, nan=0.0)
+        lower = np.where(np.isfinite(ci[:, 0]), np.maximum(heights - ci[:, 0], 0.0), 0.0)
+        upper = np.where(np.isfinite(ci[:, 1]), np.maximum(ci[:, 1] - heights, 0.0), 0.0)
+        xs = x + (g - 0.5) * width
+        ax.bar(xs, heights, color=colour, width=width, label=label)
+        ax.errorbar(xs, heights, yerr=np.vstack([lower, upper]), fmt="none", ecolor="black", capsize=3, linewidth=1)
+        for xi, h, up in zip(xs, heights, upper, strict=True):
+            ax.text(xi, h + up + 0.01, f"{h:.2f}", ha="center", va="bottom", fontsize=6)
+        tops += [float(v) for v in heights + upper]
     ax.set_xticks(x, names)
     ax.set_ylabel("SPL")
-    top = float(np.nanmax(np.concatenate([heights, ci[:, 1][np.isfinite(ci[:, 1])], [0.1]])))
-    ax.set_ylim(0.0, min(1.05, top * 1.25 + 0.05))
-    ax.set_title("SPL by planner (95% bootstrap CI)", fontsize=10)
+    ax.set_ylim(0.0, min(1.05, max(tops) * 1.25 + 0.05))
+    ax.legend(fontsize=7, frameon=False, loc="upper left")
+    ax.set_title(f"SPL by planner (95% bootstrap CI)\nphase 2: without the {summary['decided_in_phase1']} episodes "
+                 "decided in phase 1", fontsize=9)
     fig.text(0.5, 0.01, _caption(summary), ha="center", fontsize=7, color="#555555")
     fig.tight_layout(rect=(0, 0.04, 1, 1))
     path = out / "spl_bar.png"
@@ -193,7 +203,7 @@ def write_benchmark_figures(out: Path, summary: Summary, rows: Sequence[EpisodeR
     out = Path(out)
     spl_bar(out, summary)
     spl_vs_k(out, summary, rows)
-    return [("SPL by planner", "spl_bar.png"), ("SPL against K", "spl_vs_k.png")]
+    return [("SPL by planner, all episodes and phase 2", "spl_bar.png"), ("SPL against K", "spl_vs_k.png")]
 
 
 def alcon_vs_k(

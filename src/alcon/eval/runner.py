@@ -2,7 +2,7 @@
 
 Episode ``i`` of a benchmark is drawn from the stream ``default_rng([seed, i])``, so it is the
 same for every planner, backend and worker. Within a run, the simulator's noise and the planner
-each get their own stream, ``[seed, i, 1]`` and ``[seed, i, 2]``.
+each get their own stream (:meth:`~alcon.sim.episodes.EpisodeSpec.sim_rng`, ``planner_rng``).
 
 Scenes are cached per process, bounded by bytes (:data:`SCENE_CACHE_BYTES`, :data:`SCENES`).
 """
@@ -22,9 +22,10 @@ from alcon.planners.base import Planner
 from alcon.planners.episode import Trace, run_protocol
 from alcon.planners.registry import PlannerSource, make_planner
 from alcon.sim.episodes import EpisodeConfig, EpisodeSpec, sample_episode
+from alcon.sim.robot import RobotModel
 from alcon.sim.scene import ByteLru, Scene
 from alcon.sim.simulation import Simulation
-from alcon.world.catalog import open_workspace
+from alcon.world.catalog import DEFAULT_FURNISH_SEED, PROCEDURAL_PREFIX, open_workspace
 
 SAMPLE_ATTEMPTS: int = 50
 """Workspace draws per episode before the episode is skipped."""
@@ -35,8 +36,8 @@ used dropped first. A building floor's scene holds 0.3 to 42 MiB (a KTH floor of
 21 MiB plus its goal field), all 21 shared floors about 230 MiB; a benchmark worker, whose
 interpreter, torch and models take about 430 MiB, then peaks under 1 GB."""
 
-SCENES: ByteLru[tuple[str, int | None], Scene] = ByteLru(SCENE_CACHE_BYTES, lambda scene: scene.nbytes)
-"""The process's scenes by (workspace, furnish seed); ``SCENES.nbytes`` is what they hold now."""
+SCENES: ByteLru[tuple[str, int | None, RobotModel], Scene] = ByteLru(SCENE_CACHE_BYTES, lambda scene: scene.nbytes)
+"""The process's scenes by (workspace, furnish seed, robot); ``SCENES.nbytes`` is what they hold now."""
 
 
 @dataclass(frozen=True)
@@ -49,14 +50,17 @@ class RunConfig:
     """Benchmark seed."""
     episode: EpisodeConfig = field(default_factory=EpisodeConfig)
     """Episode protocol."""
-    furnish_seed: int | None = 0
+    furnish_seed: int | None = DEFAULT_FURNISH_SEED
     """Seed of the furnish step for real maps; None turns furnishing off."""
+    robot: RobotModel = field(default_factory=RobotModel)
+    """The robot every episode runs: its radius sets the traversable cells of the scene, the
+    planners' geometry and ℓ; its camera and detector the sensing (SPEC §2, §3)."""
 
 
-def scene_for(name: str, furnish_seed: int | None) -> Scene:
-    """The scene of a workspace, from :data:`SCENES` (a building floor takes a second or more to
-    open and prepare)."""
-    return SCENES.get_or_make((name, furnish_seed), lambda: Scene(open_workspace(name, furnish_seed)))
+def scene_for(name: str, furnish_seed: int | None, robot: RobotModel) -> Scene:
+    """The scene of a workspace for ``robot``, from :data:`SCENES` (a building floor takes a second
+    or more to open and prepare)."""
+    return SCENES.get_or_make((name, furnish_seed, robot), lambda: Scene(open_workspace(name, furnish_seed), robot))
 
 
 def _draw_workspace(config: RunConfig, rng: np.random.Generator) -> str:
@@ -74,7 +78,7 @@ def episode_spec(config: RunConfig, episode: int) -> EpisodeSpec | None:
     rng = np.random.default_rng([config.seed, episode])
     for _ in range(SAMPLE_ATTEMPTS):
         name = _draw_workspace(config, rng)
-        spec = sample_episode(scene_for(name, config.furnish_seed), config.episode, rng, episode, config.seed)
+        spec = sample_episode(scene_for(name, config.furnish_seed, config.robot), config.episode, rng, episode, config.seed)
         if spec is not None:
             return spec
     warnings.warn(f"episode {episode}: no solvable episode in {SAMPLE_ATTEMPTS} draws; skipped", stacklevel=2)
@@ -90,15 +94,15 @@ def run_episode(
     truth. The protocol is :func:`alcon.planners.episode.run_protocol`'s; ``trace`` sees each
     :class:`~alcon.planners.episode.Step`.
     """
-    scene = scene_for(spec.workspace, config.furnish_seed)
-    sim = Simulation(scene, spec, config.episode, np.random.default_rng([spec.seed, spec.episode, 1]))
+    scene = scene_for(spec.workspace, config.furnish_seed, config.robot)
+    sim = Simulation(scene, spec, config.episode, spec.sim_rng())
     if isinstance(planner, str):
-        instance = make_planner(planner, truth=spec, episode=config.episode, furnish_seed=config.furnish_seed)
+        instance = make_planner(planner, truth=spec, episode=config.episode, furnish_seed=config.furnish_seed, robot=config.robot)
     elif isinstance(planner, Planner):
         instance = planner
     else:
         instance = planner(spec)
-    times_ms = run_protocol(sim, instance, np.random.default_rng([spec.seed, spec.episode, 2]), trace)
+    times_ms = run_protocol(sim, instance, spec.planner_rng(), trace)
     dtg = sim.distance_to_goal_m()
     return episode_row(spec, instance.name, sim, dtg, times_ms, config.furnish_seed)
 
@@ -123,7 +127,7 @@ def episode_row(
         target_y=t0.target_xy[1],
         target_size_x=t0.target_size_xy[0],
         target_size_y=t0.target_size_xy[1],
-        furnish_seed=None if spec.workspace.startswith("procedural:") else furnish_seed,
+        furnish_seed=None if spec.workspace.startswith(PROCEDURAL_PREFIX) else furnish_seed,
         pvp_x=t0.pvp_xy[0],
         pvp_y=t0.pvp_xy[1],
         k_m=t0.k_m,

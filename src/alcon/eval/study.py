@@ -26,7 +26,7 @@ from collections.abc import Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any, cast
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -36,16 +36,16 @@ from alcon._io import atomic_write_text, ensure_writable_dir
 from alcon.errors import AlconError
 from alcon.eval.benchmark import BenchmarkConfig, run_benchmark, strict_json
 from alcon.eval.figures import alcon_vs_k, k_bin_table, k_bins_m, save_png
-from alcon.eval.report import results_table
+from alcon.eval.report import pair_table, phase1_line, phase2_heading, planner_table, results_table
 from alcon.eval.rows import EpisodeRow
 from alcon.eval.runner import RunConfig, episode_spec, run_episode
 from alcon.eval.store import EpisodeStore
 from alcon.eval.summary import Summary
 from alcon.learning.calibration import Calibration, calibration_document, calibration_table, write_calibration
-from alcon.learning.fusion import RULES, FusionConfig, ResolvedFusion, Rule, resolve_fusion
+from alcon.learning.fusion import RULES, FusionConfig, ResolvedFusion, resolve_fusion
 from alcon.planners.episode import Step
 from alcon.sim.episodes import EpisodeConfig
-from alcon.world.catalog import procedural_names
+from alcon.world.catalog import PROCEDURAL_PREFIX, procedural_names
 from alcon.world.grid import UNKNOWN
 
 FAILURE_RATES: tuple[float, ...] = (0.0, 0.3, 0.6)
@@ -61,11 +61,12 @@ def _rows(out: Path) -> list[EpisodeRow]:
         store.close()
 
 
-def w_alc_curves(k_m: NDArray[np.float64], k_max_m: float = 6.0, calibration: Calibration | None = None) -> dict[str, NDArray[np.float64]]:
+def w_alc_curves(
+    k_m: NDArray[np.float64], k_max_m: float = EpisodeConfig().k_max_m, calibration: Calibration | None = None
+) -> dict[str, NDArray[np.float64]]:
     """w_ALC(K) of each rule of :data:`~alcon.learning.fusion.RULES` with ``k_max_m`` as the linear
     rule's K_max; the inverse-variance rule only with a calibration."""
-    # RULES holds exactly the names of the Rule literal; FusionConfig refuses any other.
-    return {rule: np.asarray(FusionConfig(rule=cast(Rule, rule), k_max_m=k_max_m).w_alc(k_m, calibration), dtype=float)
+    return {rule: np.asarray(FusionConfig(rule=rule, k_max_m=k_max_m).w_alc(k_m, calibration), dtype=float)
             for rule in RULES if rule != "inverse-variance" or calibration is not None}
 
 
@@ -81,7 +82,7 @@ def _w_alc_figure(path: Path, resolved: ResolvedFusion, k_max_m: float) -> None:
     ImportError without matplotlib."""
     from matplotlib.figure import Figure
 
-    k = np.linspace(0.0, max(6.0, k_max_m), 121)
+    k = np.linspace(0.0, max(EpisodeConfig().k_max_m, k_max_m), 121)
     fig = Figure(figsize=(6.0, 3.8))
     ax = fig.add_subplot()
     ax.plot(k, np.asarray(resolved.w_alc(k)), color="black", linewidth=2.5, label=default_rule_label(resolved))
@@ -115,7 +116,9 @@ def k_sweep(config: BenchmarkConfig) -> Path:
     episode = config.run.episode
     bins = k_bins_m(episode.k_min_m, episode.k_max_m)
     table = k_bin_table(planners, rows, bins)
-    lines = ["# alcon study k-sweep", "", results_table(summary), "", "## SPL per K bin (95% bootstrap CI)", "",
+    p2 = summary["phase2"]
+    lines = ["# alcon study k-sweep", "", results_table(summary), "", f"## {phase2_heading(p2, summary['decided_in_phase1'])}", "",
+             phase1_line(summary), "", planner_table(p2["planners"]), "", "## SPL per K bin (95% bootstrap CI)", "",
              "| planner | " + " | ".join(f"K {lo:g}–{hi:g} m" for lo, hi in bins) + " |",
              "|---|" + "---|" * len(bins)]
     for p in planners:
@@ -177,9 +180,10 @@ def prior_failure(config: BenchmarkConfig, rates: Sequence[float] = FAILURE_RATE
         loss = f"{(base - last) / base:+.1%}" if base else "n/a"
         lines.append(f"| {p} | " + " | ".join(cells) + f" | {loss} |")
     for r in rates:
-        lines += ["", f"## rate {r:g}: paired differences", "", "| pair | ΔSPL | 95% CI |", "|---|---|---|"]
-        for key, d in results[r]["paired"].items():
-            lines.append(f"| {key} | {d['delta_spl']:+.3f} | [{d['ci95'][0]:+.3f}, {d['ci95'][1]:+.3f}] |")
+        lines += ["", f"## rate {r:g}: paired differences", "", pair_table(results[r]["paired"])]
+        p2 = results[r]["phase2"]
+        lines += ["", f"### rate {r:g}: {phase2_heading(p2, results[r]['decided_in_phase1'])}", "",
+                  planner_table(p2["planners"]), "", pair_table(p2["paired"])]
     try:
         from matplotlib.figure import Figure
 
@@ -321,7 +325,7 @@ def calibrate(config: CalibrationConfig, out: Path) -> dict[str, Any]:
         "alcon_version": alcon.__version__,
         "created_utc": _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ"),
         "driver": config.driver,
-        "workspaces": {"first": f"procedural:{config.first_home}", "count": config.homes},
+        "workspaces": {"first": f"{PROCEDURAL_PREFIX}{config.first_home}", "count": config.homes},
         "seed": config.seed,
         "episodes": config.episodes,
         "episodes_with_decisions": int(len(np.unique(episodes))),

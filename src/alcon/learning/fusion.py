@@ -30,7 +30,7 @@ from numpy.typing import ArrayLike, NDArray
 from alcon.learning.calibration import Calibration, CalibrationStatus, calibration_or_fallback
 
 Rule = Literal["inverse-variance", "linear", "exp"]
-RULES: tuple[str, ...] = ("inverse-variance", "linear", "exp")
+RULES: tuple[Rule, ...] = ("inverse-variance", "linear", "exp")
 
 
 def inverse_variance_weight(var_on_m2: ArrayLike, var_alc_m2: ArrayLike) -> NDArray[np.float64]:

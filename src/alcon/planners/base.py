@@ -76,6 +76,9 @@ class Planner(abc.ABC):
 
     name: str
     """Registered name, as in reports (``alcon:linear`` for a rule variant)."""
+    needs_truth: ClassVar[bool] = False
+    """Whether the planner is told the episode's truth when it is built (the oracles): the registry
+    passes the truth only to such a class, and the waypoint module refuses it (a robot has none)."""
     goes_to_detected_targets: ClassVar[bool] = True
     """Whether a detected instance of the target label is approached directly (all but ``rf``)."""
 

@@ -75,6 +75,7 @@ class Oracle(Planner):
     """
 
     name = "oracle"
+    needs_truth = True
 
     def __init__(self, truth: EpisodeSpec):
         self._pvps = np.array([t.pvp_cell for t in truth.targets], dtype=np.int64)
@@ -122,6 +123,7 @@ class OracleMap(Planner):
     """
 
     name = "oracle-map"
+    needs_truth = True
     goes_to_detected_targets = False
 
     def __init__(self, truth: EpisodeSpec, world: Grid, graph: GridGraph, config: OracleMapConfig = OracleMapConfig()):

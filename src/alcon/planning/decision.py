@@ -16,9 +16,10 @@ from numpy.typing import ArrayLike, NDArray
 
 from alcon.planning.frontiers import MIN_FRONTIER_SIZE_M, FrontierCluster, find_frontiers
 from alcon.sim.observation import Observation
+from alcon.sim.robot import RobotModel
 from alcon.world.geodesic import GeodesicField, GridGraph
 from alcon.world.grid import UNKNOWN, Grid
-from alcon.world.traversability import ROBOT_RADIUS_M, traversable_mask
+from alcon.world.traversability import traversable_mask
 
 BLACKLIST_RADIUS_CELLS: float = 2.0
 """A frontier cluster within this many cells of an earlier subgoal is skipped (explore_lite)."""
@@ -50,26 +51,31 @@ def _window_with(window: tuple[slice, slice], cell: tuple[int, int]) -> tuple[sl
 
 
 class Decision:
-    """Frontiers, geodesic field and paths for one observation."""
+    """Frontiers, geodesic field and paths for one observation, for one robot.
+
+    The traversable mask keeps ``robot.radius_m`` of clearance from occupied cells (SPEC §2): the
+    robot model is the caller's (the scene's, or the waypoint module's config), never a default.
+    """
 
     def __init__(
         self,
         obs: Observation,
+        robot: RobotModel,
         blacklist: ArrayLike = (),
-        radius_m: float = ROBOT_RADIUS_M,
         min_frontier_size_m: float = MIN_FRONTIER_SIZE_M,
     ):
         self.obs = obs
+        self.robot = robot
         rows, cols = _window_with(obs.window, obs.cell)
         self.offset = np.array([rows.start, cols.start], dtype=np.int64)
         self.cells = obs.internal.cells[rows, cols]
         self.resolution_m = obs.internal.resolution_m
         local = Grid(self.cells, obs.internal.frame)
-        self.traversable = traversable_mask(local, radius_m, unknown_blocks=False)
-        robot = self.to_local(obs.cell)
-        self.traversable[robot[0], robot[1]] = True  # the robot stands where it stands
+        self.traversable = traversable_mask(local, robot.radius_m, unknown_blocks=False)
+        here = self.to_local(obs.cell)
+        self.traversable[here[0], here[1]] = True  # the robot stands where it stands
         self.graph = GridGraph.build(self.traversable, self.resolution_m)
-        self.field: GeodesicField = self.graph.field(robot[None, :])
+        self.field: GeodesicField = self.graph.field(here[None, :])
         self._blacklist = np.asarray(blacklist, dtype=np.int64).reshape(-1, 2)
         self._min_frontier_size_m = min_frontier_size_m
 

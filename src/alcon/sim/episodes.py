@@ -15,6 +15,12 @@ from alcon.errors import AlconError
 from alcon.sim.prior import Drift, Prior
 from alcon.sim.scene import Scene
 
+SIM_STREAM: int = 1
+"""Third key of an episode's simulator stream, ``default_rng([seed, episode, SIM_STREAM])``; the
+episode itself is drawn from ``default_rng([seed, episode])``."""
+PLANNER_STREAM: int = 2
+"""Third key of an episode's planner stream. A new random draw of an episode gets a key of its own,
+so that existing episodes keep their rows."""
 
 @dataclass(frozen=True)
 class EpisodeConfig:
@@ -113,6 +119,15 @@ class EpisodeSpec:
     def object_ids(self) -> list[int]:
         return [t.object_id for t in self.targets]
 
+    def sim_rng(self) -> np.random.Generator:
+        """The simulator's stream of this episode (detection noise): ``[seed, episode, 1]``."""
+        return np.random.default_rng([self.seed, self.episode, SIM_STREAM])
+
+    def planner_rng(self) -> np.random.Generator:
+        """The planner's stream of this episode (phase 1's random frontiers, then the planner's own
+        draws): ``[seed, episode, 2]``."""
+        return np.random.default_rng([self.seed, self.episode, PLANNER_STREAM])
+
     def prior(self, scene: Scene) -> Prior:
         t0 = self.targets[0]
         drift = Drift(t0.pvp_xy, (t0.pred_xy[0] - t0.pvp_xy[0], t0.pred_xy[1] - t0.pvp_xy[1]), t0.rotation_rad)
@@ -137,7 +152,7 @@ def _predict(
     frame = scene.grid.frame
     pred_xy: np.ndarray
     if not failed:
-        pred_xy = pvp_xy + _uniform_in_disk(rng, 0.0, k_m)
+        pred_xy = np.asarray(pvp_xy + _uniform_in_disk(rng, 0.0, k_m), dtype=np.float64)
         return pred_xy
     ws = scene.workspace
     if ws.room_ids is not None and rng.random() < 0.5:
@@ -145,9 +160,9 @@ def _predict(
         other = scene.traversable & (ws.room_ids > 0) & (ws.room_ids != own)
         cells = np.argwhere(other)
         if len(cells):
-            pred_xy = frame.cell_to_world(cells[rng.integers(len(cells))])
+            pred_xy = np.asarray(frame.cell_to_world(cells[rng.integers(len(cells))]), dtype=np.float64)
             return pred_xy
-    pred_xy = pvp_xy + _uniform_in_disk(rng, 2.0 * max(k_m, 0.5), 4.0 * max(k_m, 0.5))
+    pred_xy = np.asarray(pvp_xy + _uniform_in_disk(rng, 2.0 * max(k_m, 0.5), 4.0 * max(k_m, 0.5)), dtype=np.float64)
     return pred_xy
 
 

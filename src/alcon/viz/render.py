@@ -47,6 +47,7 @@ from alcon.planning.decision import Decision, Subgoal
 from alcon.sim.episodes import EpisodeSpec
 from alcon.sim.prior import Prior
 from alcon.sim.scene import Scene
+from alcon.world.catalog import PROCEDURAL_PREFIX
 from alcon.world.grid import FREE, OCCUPIED
 
 MAX_IMAGE_PX: int = 800
@@ -348,7 +349,7 @@ class EpisodeCanvas:
             status = "searching"
         head = f"{self.planner} | decision {state.decision} | path {state.path_m:.1f} m | {status}"
         ks = ", ".join(f"{k:.2f}" for k in self.prior.k_m)
-        name = self.spec.workspace if self.spec.workspace.startswith("procedural:") else Path(self.spec.workspace).name
+        name = self.spec.workspace if self.spec.workspace.startswith(PROCEDURAL_PREFIX) else Path(self.spec.workspace).name
         sub = f"{name} | episode {self.spec.episode} (seed {self.spec.seed}) | K {ks} m | shortest {self.spec.shortest_m:.1f} m"
         return f"{head}\n{sub}"
 
@@ -459,7 +460,7 @@ def render_episode(
     if not out.parent.is_dir():
         raise AlconError("folder does not exist", source=out.parent)
     states, row = record_episode(config, spec, planner)
-    scene = scene_for(spec.workspace, config.furnish_seed)
+    scene = scene_for(spec.workspace, config.furnish_seed, config.robot)
     prior = spec.prior(scene)
     canvas = EpisodeCanvas(scene, spec, prior, planner, episode_crop(scene, spec, prior, states), max_px)
     keep = states if out.suffix.lower() == ".gif" else states[-1:]

@@ -12,6 +12,9 @@ from alcon.errors import AlconError
 from alcon.world.workspace import Workspace
 
 PROCEDURAL_PREFIX = "procedural:"
+"""The name of a generated home is this prefix and its seed, e.g. ``procedural:3``."""
+DEFAULT_FURNISH_SEED: int = 0
+"""The furnish seed of a run unless told otherwise (``--no-furnish`` turns furnishing off)."""
 
 
 def procedural_names(count: int, first_seed: int = 0) -> list[str]:
@@ -26,10 +29,11 @@ def furnish_rng(name: str, furnish_seed: int) -> np.random.Generator:
 
 
 @lru_cache(maxsize=32)
-def open_workspace(name: str, furnish_seed: int | None = 0) -> Workspace:
+def open_workspace(name: str, furnish_seed: int | None = DEFAULT_FURNISH_SEED) -> Workspace:
     """Load or generate the workspace ``name``; real maps are furnished unless ``furnish_seed`` is None.
 
-    Procedural homes are furnished by the generator itself.
+    Procedural homes are furnished by the generator itself, log workspaces when they were written
+    (their sidecar says ``"furnished": true``, :mod:`alcon.world.log_workspace`).
     """
     if name.startswith(PROCEDURAL_PREFIX):
         from alcon.world.generator import generate_home
@@ -42,7 +46,7 @@ def open_workspace(name: str, furnish_seed: int | None = 0) -> Workspace:
     from alcon.world.loader import load_workspace
 
     ws = load_workspace(name)
-    if furnish_seed is None:
+    if furnish_seed is None or ws.meta.get("furnished") is True:
         return ws
     from alcon.world.furnish import furnish
 

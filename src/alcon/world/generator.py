@@ -34,6 +34,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from alcon.world.catalog import PROCEDURAL_PREFIX
 from alcon.world.furnish import Placer
 from alcon.world.grid import FREE, OCCUPIED, RESOLUTION_M, UNKNOWN, Grid
 from alcon.world.object_table import load_object_table, object_type, table_room_type
@@ -319,7 +320,7 @@ def generate_home(seed: int) -> Workspace:
             continue
         cells, room_ids = _rasterise(rows, cols, rects, doors)
         bare = Workspace(
-            name=f"procedural:{seed}",
+            name=f"{PROCEDURAL_PREFIX}{seed}",
             grid=Grid.from_cells(cells, RESOLUTION_M),
             rooms=tuple(Room(k, typ) for k, typ in enumerate(types, start=1)),
             room_ids=room_ids,

@@ -117,7 +117,8 @@ class GridGraph:
     @property
     def step_m(self) -> NDArray[np.float64]:
         """Length of the step to each of :data:`OFFSETS`."""
-        return np.array([math.hypot(dr, dc) for dr, dc in OFFSETS]) * self.resolution_m
+        out: NDArray[np.float64] = np.array([math.hypot(dr, dc) for dr, dc in OFFSETS]) * self.resolution_m
+        return out
 
     def field(self, sources: ArrayLike, limit_m: float = np.inf) -> GeodesicField:
         """Distances from the nearest of ``sources`` (``(k, 2)`` cells; those off the mask are ignored),

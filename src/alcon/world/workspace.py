@@ -8,6 +8,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from alcon.world.grid import Grid
+from alcon.world.trajectory import Trajectory
 
 
 @dataclass(frozen=True)
@@ -50,7 +51,8 @@ class WorldObject:
         p = np.asarray(world_xy, dtype=float)
         dx = np.maximum(np.maximum(x0 - p[..., 0], p[..., 0] - x1), 0.0)
         dy = np.maximum(np.maximum(y0 - p[..., 1], p[..., 1] - y1), 0.0)
-        return np.hypot(dx, dy)
+        out: NDArray[np.float64] = np.hypot(dx, dy)
+        return out
 
     def nearest_point(self, world_xy: NDArray[np.float64]) -> NDArray[np.float64]:
         """The point of the box nearest each of ``world_xy`` (``(..., 2)``)."""
@@ -77,6 +79,8 @@ class Workspace:
     """Provenance text."""
     meta: dict[str, object] = field(default_factory=dict)
     """Extra facts recorded with results (e.g. the furnish seed)."""
+    trajectory: Trajectory | None = None
+    """The route a log workspace was recorded along (SPEC §4.3); None for floor plans."""
 
     def room_type(self, room_id: int | None) -> str | None:
         if room_id is None or room_id < 1 or room_id > len(self.rooms):
