@@ -48,6 +48,7 @@ from alcon.sim.detection import Detection  # noqa: E402
 from alcon.sim.episodes import EpisodeConfig, sample_episode  # noqa: E402
 from alcon.sim.observation import Observation  # noqa: E402
 from alcon.sim.prior import Drift, Prior  # noqa: E402
+from alcon.sim.robot import RobotModel  # noqa: E402
 from alcon.sim.scene import Scene  # noqa: E402
 from alcon.sim.simulation import Simulation  # noqa: E402
 from alcon.sim.views import PendingViews, ViewRecord  # noqa: E402
@@ -145,12 +146,13 @@ class Direct:
     """The planner's decision (Decision + plan) on each 0.1 m state; observations built untimed."""
 
     def __init__(self, name: str, prior_grid: Grid, candidates: list[Candidate]):
-        self.planner = make_planner(name)
+        self.robot = RobotModel()
+        self.planner = make_planner(name, robot=self.robot)
         self.rng = np.random.default_rng(0)
         self.prior = Prior(prior_grid, Drift((0.0, 0.0), (0.0, 0.0), 0.0), tuple((c.x, c.y) for c in candidates),
                            tuple(float(c.k_m or 0.0) for c in candidates))
         self.labels = tuple(c.label for c in candidates)
-        self.views = ViewRecord((SIZE, SIZE), 0.1)
+        self.views = ViewRecord((SIZE, SIZE), 0.1, self.robot)
         self.internal = Grid.from_cells(np.full((SIZE, SIZE), UNKNOWN, np.uint8), 0.1, prior_grid.frame.origin_xy)
         self.k = 0
 
@@ -171,7 +173,7 @@ class Direct:
             self.planner.reset(obs, self.rng)
         self.k += 1
         t0 = time.perf_counter()
-        self.planner.plan(Decision(obs))
+        self.planner.plan(Decision(obs, self.robot))
         return (time.perf_counter() - t0) * 1e3
 
 

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from alcon.planners.base import NOTHING, Choice, Planner
-from alcon.planners.episode import EpisodeStepper, Step, run_protocol
+from alcon.planners.episode import EpisodeStepper, RobotSide, Step, run_protocol
 from alcon.planners.geometric import NearestFrontier
 from alcon.planning.decision import Decision, Subgoal
 from alcon.sim.episodes import EpisodeConfig, EpisodeSpec, TargetSpec
@@ -118,3 +118,19 @@ def test_the_budget_ends_the_episode(scene: Scene) -> None:
 
 def test_nothing_left_is_the_done_choice(scene: Scene) -> None:
     assert NOTHING.subgoal is None and NOTHING.reason == "done" and NOTHING.cell is None
+
+
+def test_the_robot_side_executes_a_waypoint_on_its_own_geometry(scene: Scene) -> None:
+    # The robot side alone (no planner, no stream): the waypoint (2.05, 0.55) m is cell (5, 20);
+    # it drives there on its own map and faces the look-at point due +y, as execute does.
+    side = RobotSide(stepper(scene).sim)
+    first = side.start()
+    assert first.decision == 0 and side.sim.yaw_rad == pytest.approx(2 * math.pi * 8 / 9)
+    assert side.decision().robot is scene.robot
+    side.execute_waypoint((2.05, 0.55), (2.05, 1.05))
+    assert side.sim.cell == (5, 20) and side.sim.path_m == pytest.approx(1.0)
+    assert side.sim.yaw_rad == pytest.approx(math.pi / 2) and side.ledger.reached == {(5, 20): 1}
+    side.execute_waypoint((2.05, 0.55), None)  # where it stands: nothing to drive, a scan
+    assert (side.idle, side.stopped) == (1, False) and side.ledger.blacklist == [(5, 20)]
+    side.execute_waypoint((2.07, 0.51), None)  # the same cell again: the second idle decision ends it
+    assert side.done and side.sim.decisions == 3 and side.sim.path_m == pytest.approx(1.0)

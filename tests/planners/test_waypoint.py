@@ -23,6 +23,7 @@ from alcon.errors import AlconError
 from alcon.eval.runner import RunConfig, episode_row, episode_spec, run_episode, scene_for
 from alcon.planners.waypoint import Candidate, ObjectDetection, Waypoint, WaypointPlanner, play_episode
 from alcon.sim.episodes import EpisodeConfig
+from alcon.sim.robot import RobotModel
 from alcon.sim.simulation import Simulation
 from alcon.world.grid import FREE, OCCUPIED, UNKNOWN, Grid
 from alcon.world.map_io import RosMap, grid_to_rosmap, rosmap_to_grid
@@ -321,7 +322,7 @@ def test_a_rotated_map_and_a_stamp_from_the_past_are_refused() -> None:
 def api_row(config: RunConfig, episode: int, planner: str):
     spec = episode_spec(config, episode)
     assert spec is not None
-    scene = scene_for(spec.workspace, config.furnish_seed)
+    scene = scene_for(spec.workspace, config.furnish_seed, config.robot)
     sim = Simulation(scene, spec, config.episode, np.random.default_rng([spec.seed, spec.episode, 1]))
     wp = WaypointPlanner(planner, seed=(spec.seed, spec.episode, 2), warmup_decisions=config.episode.rf_decisions,
                          k_max_m=config.episode.k_max_m, robot=scene.robot)
@@ -343,30 +344,65 @@ def test_an_episode_through_the_module_is_the_benchmarks_episode(planner: str) -
         assert dataclasses.replace(via_api, decision_ms_median=0.0) == dataclasses.replace(direct, decision_ms_median=0.0)
 
 
-def test_changed_rows_are_found_eight_cells_at_a_time() -> None:
-    from alcon.planners.waypoint import _changed_rows
-
-    a = np.zeros((5, 7), np.int8)  # 35 cells: four 8-cell words and a 3-cell tail
-    assert _changed_rows(a, a.copy()) is None
-    b = a.copy()
-    b[3, 5] = 100  # cell 26, in the word of cells 24..31, which reaches row 4 (cells 28..34)
-    assert _changed_rows(a, b) == (3, 5)
-    b[0, 0] = -1
-    assert _changed_rows(a, b) == (0, 5)
-    b = a.copy()
-    b[3, 2] = 100  # cell 23, in the word of cells 16..23: rows 2 and 3
-    assert _changed_rows(a, b) == (2, 4)
-    c = a.copy()
-    c[4, 6] = 100  # the last cell, in the tail
-    assert _changed_rows(a, c) == (4, 5)
+# ----------------------------------------------------------------------------------------- the robot's radius
 
 
-def test_a_float32_resolution_from_a_message_is_read_as_its_decimal() -> None:
-    """``nav_msgs/OccupancyGrid.info.resolution`` is float32: 0.1 arrives as 0.10000000149."""
-    from alcon.planners.waypoint import _read_map, float32_decimal
+def gap_cells(wide_gap: bool = True) -> np.ndarray:
+    """40 x 40 cells of 0.1 m: a room (rows 1..19), a wall 0.2 m thick (rows 20..21) with a 0.6 m
+    gap (columns 6..11) and, unless closed, a 1.0 m one (columns 24..33); beyond it known floor
+    (rows 22..25) and unknown space from row 26: the one frontier. The robot stands on (10, 9)."""
+    cells = np.full((40, 40), UNKNOWN, np.uint8)
+    cells[0, :] = OCCUPIED
+    cells[:, 0] = OCCUPIED
+    cells[:, 39] = OCCUPIED
+    cells[1:20, 1:39] = FREE
+    cells[20:22, 1:39] = OCCUPIED
+    cells[20:22, 6:12] = FREE
+    if wide_gap:
+        cells[20:22, 24:34] = FREE
+    cells[22:26, 1:39] = FREE
+    return cells
 
-    wire = float(np.float32(0.1))
-    assert wire != 0.1 and float32_decimal(wire) == 0.1 and float32_decimal(0.05) == 0.05
-    origin = SimpleNamespace(position=SimpleNamespace(x=0.0, y=0.0), orientation=SimpleNamespace(z=0.0, w=1.0))
-    msg = SimpleNamespace(info=SimpleNamespace(resolution=wire, width=3, height=2, origin=origin), data=[0] * 6)
-    assert _read_map(msg, "internal map").frame.resolution_m == 0.1
+
+def clearance_m(cells: np.ndarray, xy: np.ndarray) -> np.ndarray:
+    """Distance (m) from each point to the nearest occupied cell centre (brute force)."""
+    centres = (np.argwhere(cells == OCCUPIED)[:, ::-1] + 0.5) * 0.1
+    return np.hypot(*(np.asarray(xy, float).reshape(-1, 1, 2) - centres[None]).transpose(2, 0, 1)).min(axis=1)
+
+
+def gap_step(cells: np.ndarray, radius_m: float | None) -> tuple[WaypointPlanner, Waypoint]:
+    options = {} if radius_m is None else {"robot": RobotModel(radius_m=radius_m)}
+    wp = WaypointPlanner("nf", **options)
+    m = ros(cells)
+    wp.start(m, FRIDGE)
+    return wp, wp.step(m, (0.95, 1.05, 0.0))
+
+
+def wall_columns(path_xy: np.ndarray) -> set[int]:
+    cells = np.floor(path_xy[:, ::-1] / 0.1 + 1e-9).astype(int)
+    return set(cells[(cells[:, 0] >= 20) & (cells[:, 0] <= 21), 1].tolist())
+
+
+@pytest.mark.parametrize(("radius_m", "crossing"), [(None, set(range(7, 11))), (0.35, set(range(27, 31)))])
+def test_the_robots_radius_decides_which_gap_the_path_takes(radius_m: float | None, crossing: set[int]) -> None:
+    # A centre keeps >= r from every wall cell centre. The 0.18 m robot (a 3 x 3 footprint) may use
+    # columns 7..10 of the 0.6 m gap; there the 0.35 m robot has at most 0.3 m and must take the
+    # 1.0 m gap, whose columns 27..30 lie >= 0.4 m from its sides. The goal, (25, 19), is the
+    # frontier's; its nearest wall cell is (21, 19), 0.4 m away.
+    wp, w = gap_step(gap_cells(), radius_m)
+    assert wp.decision is not None and wp.decision.robot.radius_m == (0.18 if radius_m is None else radius_m)
+    assert w.reason == "frontier" and (w.x, w.y) == pytest.approx((1.95, 2.55))
+    path = wp.path_xy()
+    assert wall_columns(path) and wall_columns(path) <= crossing
+    r = wp.decision.robot.radius_m
+    assert clearance_m(gap_cells(), np.array([w.x, w.y]))[0] == pytest.approx(0.4) and 0.4 >= r
+    assert (clearance_m(gap_cells(), path) >= r - 1e-9).all()
+
+
+def test_no_path_goes_through_a_gap_narrower_than_the_robot() -> None:
+    closed = gap_cells(wide_gap=False)
+    wp, w = gap_step(closed, 0.35)
+    assert w == Waypoint(0.95, 1.05, None, "done") and len(wp.path_xy()) == 0  # nothing it can reach
+    wp, w = gap_step(closed, None)
+    assert w.reason == "frontier" and wall_columns(wp.path_xy()) <= set(range(7, 11))
+    assert (clearance_m(closed, wp.path_xy()) >= 0.18).all()

@@ -11,7 +11,7 @@ from PIL import Image, ImageFile
 
 from alcon.errors import AlconError
 from alcon.world.grid import FREE, OCCUPIED, UNKNOWN, Grid
-from alcon.world.map_io import RosMap, grid_to_rosmap, read_ros_map, rosmap_to_grid, write_ros_map
+from alcon.world.map_io import RosMap, grid_to_rosmap, read_ros_map, rosmap_to_grid, trinary_cells, trinary_masks, write_ros_map
 
 # Image rows as stored in the file: row 0 is the top of the map (max y).
 TOP = [254, 0, 205, 50]
@@ -413,3 +413,15 @@ def test_grid_to_rosmap_and_back() -> None:
     assert np.array_equal(rosmap_to_grid(m).cells, cells)
     with pytest.raises(ValueError):
         grid_to_rosmap(Grid.from_cells([[3]]))
+
+
+def test_the_trinary_rule_has_one_home() -> None:
+    # 0.65 / 0.196: occupied >= 65, free <= rint(19.6) = 20; outside 0..100 unknown.
+    data = np.array([[0, 20, 21, 64, 65, 100, 101, -1, -128]], np.int8)
+    occupied, free = trinary_masks(data, 0.65, 0.196)
+    assert np.flatnonzero(occupied).tolist() == [4, 5] and np.flatnonzero(free).tolist() == [0, 1]
+    # Free wins where both hold (occupied >= 30, free <= 60); a threshold past int8 (150) holds no value.
+    occupied, free = trinary_masks(np.array([10, 30, 60, 61], np.int8), 0.3, 0.6)
+    assert occupied.tolist() == [False, False, False, True] and free.tolist() == [True, True, True, False]
+    assert not trinary_masks(np.array([100, 127], np.int8), 1.5, 0.0)[0].any()
+    assert trinary_cells(data, 0.65, 0.196).tolist() == rosmap_to_grid(RosMap(data, 0.1, (0.0, 0.0, 0.0))).cells.tolist()

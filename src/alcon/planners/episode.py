@@ -1,12 +1,16 @@
 """The one episode stepper: the LD-ALC protocol around a :class:`~alcon.sim.simulation.Simulation`
 (SPEC §4.9–§4.11, §3 "Motion").
 
-:class:`EpisodeStepper` holds the protocol and nothing else: the start scan, the first S = 5
-decisions by the random-frontier planner, driving to a subgoal (with bumps and views every
-0.25 m), the subgoal blacklist, the "reached twice" rule, facing a subgoal's ``look_at_xy`` or
-unknown side on arrival, the budget and success. Whoever chooses the subgoals after phase 1 (a
-:class:`~alcon.planners.base.Planner` in :func:`run_protocol`, an agent's action in the Gymnasium
-env) hands them to :meth:`EpisodeStepper.execute`. A trace callback watches each decision.
+:class:`RobotSide` is the robot's part, the one robot-side loop: the start scan, driving to a
+subgoal on its own map with its own radius (with bumps and views every 0.25 m), facing a
+subgoal's ``look_at_xy`` or unknown side on arrival, the "reached twice" look-around, two idle
+decisions ending the episode, the budget and success. :class:`EpisodeStepper` adds the protocol's
+choosing: the first S = 5 decisions by the random-frontier planner and the subgoal blacklist.
+Whoever chooses the subgoals hands them to :meth:`RobotSide.execute`: a
+:class:`~alcon.planners.base.Planner` after phase 1 in :func:`run_protocol`, an agent's action in
+the Gymnasium env; the waypoint module (:func:`alcon.planners.waypoint.play_episode`) and a planner
+node over ROS (:mod:`alcon.ros.robot`) hand waypoints to :meth:`RobotSide.execute_waypoint`. A
+trace callback watches each decision.
 """
 
 from __future__ import annotations
@@ -22,6 +26,7 @@ from alcon.planners.geometric import RandomFrontier
 from alcon.planning.decision import Decision, Subgoal
 from alcon.sim.observation import Observation
 from alcon.sim.simulation import Simulation
+from alcon.world.grid import heading_rad
 
 REACHED_CELLS: int = 2
 """A subgoal is reached when the robot stops within this many cells of it (Manhattan)."""
@@ -52,7 +57,7 @@ Trace = Callable[[Step], None]
 class SubgoalLedger:
     """Which subgoals are given up on, and how often each was reached (explore_lite's blacklist).
 
-    The stepper keeps one per episode, and so does the waypoint module for a robot, so the two
+    The robot side keeps one per episode, and so does the waypoint module for a robot, so the two
     give up on the same subgoals.
     """
 
@@ -81,14 +86,11 @@ class SubgoalLedger:
                              {(r + d_rows, c + d_cols): n for (r, c), n in self.reached.items()})
 
 
-class EpisodeStepper:
-    """The LD-ALC protocol: phase 1, execution of subgoals, and when the episode ends."""
+class RobotSide:
+    """The robot's part of an episode: driving, looking and arriving, and when it ends."""
 
-    def __init__(self, sim: Simulation, rng: np.random.Generator):
-        """``rng`` is the planner stream; phase 1's random-frontier planner draws from it too."""
+    def __init__(self, sim: Simulation):
         self.sim = sim
-        self.rng = rng
-        self.warmup = RandomFrontier()
         self.ledger = SubgoalLedger()
         """Subgoals given up on, and how often each was reached."""
         self.idle = 0
@@ -96,31 +98,19 @@ class EpisodeStepper:
         self.stopped = False
         """Two idle decisions in a row: nothing reachable is left to do."""
 
-    def start(self, planner: Planner | None = None) -> Observation:
-        """The start scan; resets ``planner`` (if any) and phase 1's planner on its observation."""
+    def start(self) -> Observation:
+        """The start scan (SPEC §3); returns what the robot knows after it."""
         self.sim.scan()
-        first = self.sim.observation()
-        if planner is not None:
-            planner.reset(first, self.rng)
-        self.warmup.reset(first, self.rng)
-        return first
-
-    @property
-    def in_warmup(self) -> bool:
-        """Whether the next decision is one of phase 1's (SPEC §4.9)."""
-        return self.sim.decisions < self.sim.config.rf_decisions
+        return self.sim.observation()
 
     @property
     def done(self) -> bool:
         return self.sim.done or self.stopped
 
     def decision(self) -> Decision:
-        """The geometry of the next decision, with the blacklist applied."""
-        return Decision(self.sim.observation(), blacklist=self.ledger.blacklist)
-
-    def choose(self, decision: Decision, planner: Planner) -> Choice:
-        """Phase 1's random frontier, then ``planner``."""
-        return (self.warmup if self.in_warmup else planner).plan(decision)
+        """The geometry of the next decision on the robot's own map, for the scene's robot, with
+        the blacklist applied."""
+        return Decision(self.sim.observation(), self.sim.scene.robot, blacklist=self.ledger.blacklist)
 
     def execute(self, decision: Decision, goal: Subgoal | None) -> None:
         """Spend one decision on ``goal``: drive there and look, or scan when nothing is reachable."""
@@ -143,16 +133,47 @@ class EpisodeStepper:
         if sim.done:
             return
         self.ledger.arrived(goal.cell, sim.cell)
-        look = goal.look_at_xy
-        if look is not None:
-            xy = sim.world_xy
-            sim.turn_to(float(np.arctan2(look[1] - xy[1], look[0] - xy[0])))
+        if goal.look_at_xy is not None:
+            sim.turn_to(heading_rad(sim.world_xy, goal.look_at_xy))
             return
         yaw = decision.unknown_side_yaw(goal.cell)
         if yaw is not None:
             sim.turn_to(yaw)
         if self.ledger.reached.get(goal.cell, 0) >= 1 and decision.unknown_side_yaw(goal.cell) is not None:
             sim.scan()  # the frontier's far side was not covered by one view
+
+    def execute_waypoint(self, goal_xy: tuple[float, float], look_at_xy: tuple[float, float] | None) -> None:
+        """Spend one decision on a subgoal given as a point (m), as a robot's path planner takes a
+        waypoint: :meth:`execute` on the robot's own geometry (:meth:`decision`)."""
+        cell = self.sim.scene.grid.frame.world_to_cell(goal_xy)
+        self.execute(self.decision(), Subgoal.at(cell, look_at_xy))
+
+
+class EpisodeStepper(RobotSide):
+    """The LD-ALC protocol: the robot side, phase 1, and the subgoals' chooser."""
+
+    def __init__(self, sim: Simulation, rng: np.random.Generator):
+        """``rng`` is the planner stream; phase 1's random-frontier planner draws from it too."""
+        super().__init__(sim)
+        self.rng = rng
+        self.warmup = RandomFrontier()
+
+    def start(self, planner: Planner | None = None) -> Observation:
+        """The start scan; resets ``planner`` (if any) and phase 1's planner on its observation."""
+        first = super().start()
+        if planner is not None:
+            planner.reset(first, self.rng)
+        self.warmup.reset(first, self.rng)
+        return first
+
+    @property
+    def in_warmup(self) -> bool:
+        """Whether the next decision is one of phase 1's (SPEC §4.9)."""
+        return self.sim.decisions < self.sim.config.rf_decisions
+
+    def choose(self, decision: Decision, planner: Planner) -> Choice:
+        """Phase 1's random frontier, then ``planner``."""
+        return (self.warmup if self.in_warmup else planner).plan(decision)
 
 
 def run_protocol(sim: Simulation, planner: Planner, rng: np.random.Generator, trace: Trace | None = None) -> list[float]:

@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from alcon.world.grid import OCCUPIED, UNKNOWN, Grid
+from alcon.world.grid import OCCUPIED, UNKNOWN, Grid, KnownBox
 
 
 class InternalMap:
@@ -22,7 +22,7 @@ class InternalMap:
         observed_value[observed_value == UNKNOWN] = OCCUPIED
         self._observed_value = observed_value
         self.grid = Grid(np.full(truth.shape, UNKNOWN, dtype=np.uint8), truth.frame)
-        self._bbox = [truth.shape[0], -1, truth.shape[1], -1]  # r0, r1 (incl), c0, c1 (incl)
+        self._known_box = KnownBox(truth.shape)
 
     def integrate(self, cells: NDArray[np.int64]) -> NDArray[np.int64]:
         """Write the visible ``cells``; return those that were unknown before."""
@@ -31,22 +31,13 @@ class InternalMap:
         rows, cols = cells[:, 0], cells[:, 1]
         new = self.grid.cells[rows, cols] == UNKNOWN
         self.grid.cells[rows, cols] = self._observed_value[rows, cols]
-        b = self._bbox
-        b[0], b[1] = min(b[0], int(rows.min())), max(b[1], int(rows.max()))
-        b[2], b[3] = min(b[2], int(cols.min())), max(b[3], int(cols.max()))
+        self._known_box.add(rows, cols)
         fresh: NDArray[np.int64] = cells[new]
         return fresh
 
     def known_window(self, margin: int = 2) -> tuple[slice, slice]:
         """Row and column slices of the known area's bounding box plus ``margin`` cells."""
-        r0, r1, c0, c1 = self._bbox
-        if r1 < 0:
-            return slice(0, 0), slice(0, 0)
-        rows, cols = self.grid.shape
-        return (
-            slice(max(0, r0 - margin), min(rows, r1 + margin + 1)),
-            slice(max(0, c0 - margin), min(cols, c1 + margin + 1)),
-        )
+        return self._known_box.window(margin)
 
     @property
     def known(self) -> NDArray[np.bool_]:

@@ -6,7 +6,8 @@ and ``col = floor((x - origin_x) / resolution_m)``. Image files (row 0 = max y) 
 only at the file boundary, in :mod:`alcon.world.map_io`. Cell indices are ``(row, col)``
 pairs; world points are ``(x, y)`` pairs in metres. ``world_to_cell`` and ``cell_to_world``
 are the only conversions between them (SPEC §2); ``world_to_float_cell`` is the continuous form
-of ``world_to_cell`` (cell centres at integers), which ``cell_to_world`` inverts.
+of ``world_to_cell`` (cell centres at integers), which ``cell_to_world`` inverts. Headings are
+radians from +x toward +y (:func:`heading_rad`).
 """
 
 from __future__ import annotations
@@ -121,3 +122,46 @@ class Grid:
     @property
     def unknown(self) -> NDArray[np.bool_]:
         return np.equal(self.cells, UNKNOWN)
+
+
+def heading_rad(from_xy: ArrayLike, to_xy: ArrayLike) -> float:
+    """The heading (rad) from one world point toward another: where a robot standing at
+    ``from_xy`` faces to look at ``to_xy`` (SPEC §3, on arrival)."""
+    a, b = np.asarray(from_xy, dtype=float), np.asarray(to_xy, dtype=float)
+    return float(np.arctan2(b[1] - a[1], b[0] - a[0]))
+
+
+class KnownBox:
+    """The bounding box of every cell of a grid known so far; it never shrinks. Its window is the
+    part of the grid planners work in (:attr:`Observation.window <alcon.sim.observation.Observation.window>`):
+    the simulator's internal map and the waypoint module's planning grid keep it alike."""
+
+    def __init__(self, shape: tuple[int, int]):
+        self.shape = (int(shape[0]), int(shape[1]))
+        """(rows, cols) of the grid."""
+        self._box: tuple[int, int, int, int] | None = None  # r0, r1, c0, c1, all inclusive
+
+    def add(self, rows: ArrayLike, cols: ArrayLike) -> None:
+        """Grow the box by cells that became known (their row and column indices)."""
+        r, c = np.asarray(rows), np.asarray(cols)
+        if r.size == 0:
+            return
+        r0, r1, c0, c1 = int(r.min()), int(r.max()), int(c.min()), int(c.max())
+        b = self._box
+        self._box = (r0, r1, c0, c1) if b is None else (min(b[0], r0), max(b[1], r1), min(b[2], c0), max(b[3], c1))
+
+    def add_block(self, known: NDArray[np.bool_], corner: tuple[int, int]) -> None:
+        """Grow the box by the known cells of a block whose cell (0, 0) is the grid's ``corner``."""
+        rows = np.flatnonzero(known.any(axis=1))
+        if len(rows):
+            cols = np.flatnonzero(known.any(axis=0))
+            self.add(rows[[0, -1]] + corner[0], cols[[0, -1]] + corner[1])
+
+    def window(self, margin: int = 2) -> tuple[slice, slice]:
+        """Row and column slices of the box plus ``margin`` cells, clipped to the grid; empty
+        slices while nothing is known."""
+        if self._box is None:
+            return slice(0, 0), slice(0, 0)
+        r0, r1, c0, c1 = self._box
+        rows, cols = self.shape
+        return slice(max(0, r0 - margin), min(rows, r1 + margin + 1)), slice(max(0, c0 - margin), min(cols, c1 + margin + 1))

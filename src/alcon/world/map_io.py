@@ -333,19 +333,36 @@ def read_ros_map(path_to_yaml: str | Path) -> RosMap:
 # Writing
 
 
-def _thresh_ints(m: RosMap) -> tuple[int, int]:
-    """map_saver's ``free_thresh_int``, ``occupied_thresh_int``: rint(100 * threshold)."""
-    return int(np.rint(m.free_thresh * 100.0)), int(np.rint(m.occupied_thresh * 100.0))
+def trinary_masks(
+    data: NDArray[np.integer[Any]], occupied_thresh: float, free_thresh: float
+) -> tuple[NDArray[np.bool_], NDArray[np.bool_]]:
+    """Occupied and free cells of occupancy values, as map_saver's trinary mode classifies them
+    (its ``free_thresh_int`` and ``occupied_thresh_int``): values outside 0..100 are unknown;
+    ``<= rint(100 free_thresh)`` free; ``>= rint(100 occupied_thresh)`` occupied where not free
+    (free wins where both hold); the rest unknown. The one home of the rule: the map files,
+    :func:`rosmap_to_grid` and :mod:`alcon.world.occupancy` all classify with it."""
+    v = np.asarray(data).astype(np.int16)  # thresholds above 1.27 reach past int8
+    known = (v >= 0) & (v <= 100)
+    free: NDArray[np.bool_] = known & (v <= int(np.rint(free_thresh * 100.0)))
+    occupied: NDArray[np.bool_] = known & (v >= int(np.rint(occupied_thresh * 100.0))) & ~free
+    return occupied, free
+
+
+def trinary_cells(data: NDArray[np.integer[Any]], occupied_thresh: float, free_thresh: float) -> NDArray[np.uint8]:
+    """FREE, OCCUPIED or UNKNOWN (:mod:`alcon.world.grid`) for each value (:func:`trinary_masks`)."""
+    occupied, free = trinary_masks(data, occupied_thresh, free_thresh)
+    cells = np.full(occupied.shape, UNKNOWN, dtype=np.uint8)
+    cells[occupied] = OCCUPIED
+    cells[free] = FREE
+    return cells
 
 
 def _encode_trinary(m: RosMap) -> NDArray[np.uint8]:
-    """map_saver trinary: outside 0..100 → 205, <= free → 254, >= occupied → 0, else 205."""
-    free_int, occ_int = _thresh_ints(m)
-    v = m.data.astype(np.int16)
-    known = (v >= 0) & (v <= 100)
-    out = np.full(v.shape, _PGM_UNKNOWN, dtype=np.uint8)
-    out[known & (v >= occ_int)] = _PGM_OCCUPIED
-    out[known & (v <= free_int)] = _PGM_FREE
+    """map_saver trinary: free (:func:`trinary_masks`) → 254, occupied → 0, the rest 205."""
+    occupied, free = trinary_masks(m.data, m.occupied_thresh, m.free_thresh)
+    out = np.full(occupied.shape, _PGM_UNKNOWN, dtype=np.uint8)
+    out[occupied] = _PGM_OCCUPIED
+    out[free] = _PGM_FREE
     return out
 
 
@@ -496,12 +513,7 @@ def rosmap_to_grid(m: RosMap, source: str | Path | None = None) -> Grid:
     """
     if m.origin[2] != 0.0:
         raise AlconError(f"origin yaw != 0 is not supported (yaw {m.origin[2]})", source=source)
-    free_int, occ_int = _thresh_ints(m)
-    v = m.data.astype(np.int16)
-    cells = np.full(v.shape, UNKNOWN, dtype=np.uint8)
-    known = (v >= 0) & (v <= 100)
-    cells[known & (v >= occ_int)] = OCCUPIED
-    cells[known & (v <= free_int)] = FREE
+    cells = trinary_cells(m.data, m.occupied_thresh, m.free_thresh)
     return Grid.from_cells(cells, m.resolution, (m.origin[0], m.origin[1]))
 
 
