@@ -64,7 +64,8 @@ def main() -> None:
     from alcon.sim.prior import Drift, Prior
 
     xy = grid.cell_to_world(robot)
-    prior = Prior(grid, Drift((float(xy[0]) + 6, float(xy[1])), (1.0, 0.5), 0.0), ((float(xy[0]) + 7, float(xy[1]) + 0.5),), (2.0,))
+    drift = Drift((float(xy[0]) + 6, float(xy[1])), (1.0, 0.5), 0.0)
+    prior = Prior(drift.moved_grid(grid), ((float(xy[0]) + 7, float(xy[1]) + 0.5),), (2.0,))
     dets = (Detection("desk", (float(xy[0]) + 3, float(xy[1]) + 2), (1.2, 0.6), "object", 0, 0),
             Detection("chair", (float(xy[0]) - 4, float(xy[1]) + 1), (0.5, 0.5), "object", 1, 0))
     rows, cols = grid.shape

@@ -47,7 +47,7 @@ from alcon.planning.decision import Decision  # noqa: E402
 from alcon.sim.detection import Detection  # noqa: E402
 from alcon.sim.episodes import EpisodeConfig, sample_episode  # noqa: E402
 from alcon.sim.observation import Observation  # noqa: E402
-from alcon.sim.prior import Drift, Prior  # noqa: E402
+from alcon.sim.prior import Prior  # noqa: E402
 from alcon.sim.robot import RobotModel  # noqa: E402
 from alcon.sim.scene import Scene  # noqa: E402
 from alcon.sim.simulation import Simulation  # noqa: E402
@@ -149,7 +149,7 @@ class Direct:
         self.robot = RobotModel()
         self.planner = make_planner(name, robot=self.robot)
         self.rng = np.random.default_rng(0)
-        self.prior = Prior(prior_grid, Drift((0.0, 0.0), (0.0, 0.0), 0.0), tuple((c.x, c.y) for c in candidates),
+        self.prior = Prior(prior_grid, tuple((c.x, c.y) for c in candidates),
                            tuple(float(c.k_m or 0.0) for c in candidates))
         self.labels = tuple(c.label for c in candidates)
         self.views = ViewRecord((SIZE, SIZE), 0.1, self.robot)

@@ -12,7 +12,7 @@ from numpy.typing import NDArray
 from alcon.eval.rows import EpisodeRow
 from alcon.sim.detection import Detection
 from alcon.sim.observation import Observation
-from alcon.sim.prior import Drift, Prior
+from alcon.sim.prior import Prior
 from alcon.sim.sensor import FovSensor, fov_rays, pad_opacity
 from alcon.world.geodesic import GridGraph
 from alcon.world.grid import FREE, OCCUPIED, UNKNOWN, Grid
@@ -83,7 +83,7 @@ def observation_of(
     facing +x. The window defaults to the whole map; the prior is the map itself, undrifted, K = 1 m."""
     grid = Grid.from_cells(cells, resolution_m)
     xy = grid.cell_to_world(robot)
-    prior = Prior(grid, Drift((0.0, 0.0), (0.0, 0.0), 0.0), tuple((0.0, 0.0) for _ in target_labels), tuple(1.0 for _ in target_labels))
+    prior = Prior(grid, tuple((0.0, 0.0) for _ in target_labels), tuple(1.0 for _ in target_labels))
     return Observation(
         internal=grid,
         window=window if window is not None else (slice(0, grid.shape[0]), slice(0, grid.shape[1])),
@@ -118,8 +118,8 @@ def rays_clear_at(opaque: NDArray[np.bool_], cell: tuple[int, int], offset: tupl
     padded = pad_opacity(opaque, rays.pad)
     i = int(rays.index_of(np.array([offset]))[0])
     base = (cell[0] + rays.pad) * padded.shape[1] + cell[1] + rays.pad
-    centre = rays.centre.blocked(padded, np.array([i]), base)
-    row_side, col_side = rays.sides.blocked(padded, np.array([i, i + len(rays.offsets)]), base)
+    centre = rays.centre.obstructed(padded, np.array([i]), base)
+    row_side, col_side = rays.sides.obstructed(padded, np.array([i, i + len(rays.offsets)]), base)
     return not centre[0], not row_side, not col_side
 
 

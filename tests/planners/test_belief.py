@@ -24,7 +24,7 @@ from alcon.planning.decision import Decision
 from alcon.sim.detection import DetectionConfig
 from alcon.sim.episodes import EpisodeConfig, EpisodeSpec, TargetSpec
 from alcon.sim.observation import Observation
-from alcon.sim.prior import Drift, Prior
+from alcon.sim.prior import Prior
 from alcon.sim.robot import RobotModel
 from alcon.sim.scene import Scene
 from alcon.sim.simulation import Simulation
@@ -62,7 +62,7 @@ def seen_west_of(col: int, from_m: float = 1.0) -> np.ndarray:
 
 def decision(cells: np.ndarray, centres: list[tuple[int, int]], view_m: np.ndarray | None = None) -> Decision:
     grid = Grid.from_cells(cells)
-    prior = Prior(grid, Drift((0.0, 0.0), (0.0, 0.0), 0.0), tuple(xy(c) for c in centres), (1.0,) * len(centres))
+    prior = Prior(grid, tuple(xy(c) for c in centres), (1.0,) * len(centres))
     rows, cols = cells.shape
     seen = seen_west_of(0) if view_m is None else view_m
     obs = Observation(grid, (slice(0, rows), slice(0, cols)), ROBOT, xy(ROBOT), 0.0, (), ("bed",) * len(centres), prior, 5,

@@ -25,7 +25,7 @@ from alcon.planning.frontiers import FrontierCluster
 from alcon.sim.detection import Detection
 from alcon.sim.episodes import EpisodeSpec, TargetSpec
 from alcon.sim.observation import Observation
-from alcon.sim.prior import Drift, Prior
+from alcon.sim.prior import Prior
 from alcon.sim.robot import RobotModel
 from alcon.world.geodesic import GridGraph
 from alcon.world.grid import FREE, OCCUPIED, UNKNOWN, Grid
@@ -54,7 +54,7 @@ def observation(
 ) -> Observation:
     grid = Grid.from_cells(cells)
     xy = grid.cell_to_world(robot)
-    prior = Prior(grid, Drift((0.0, 0.0), (0.0, 0.0), 0.0), ((0.0, 0.0),), (1.0,))
+    prior = Prior(grid, ((0.0, 0.0),), (1.0,))
     return Observation(
         internal=grid,
         window=window or (slice(0, cells.shape[0]), slice(0, cells.shape[1])),

@@ -22,7 +22,7 @@ from alcon.planners.tfp import TrainingFreePlanner  # noqa: E402
 from alcon.planning.decision import Decision  # noqa: E402
 from alcon.semantics.embeddings import TableSimilarity  # noqa: E402
 from alcon.sim.observation import Observation  # noqa: E402
-from alcon.sim.prior import Drift, Prior  # noqa: E402
+from alcon.sim.prior import Prior  # noqa: E402
 from alcon.sim.robot import RobotModel  # noqa: E402
 from alcon.world.grid import FREE, OCCUPIED, UNKNOWN, Grid  # noqa: E402
 
@@ -39,7 +39,7 @@ def decision(pred_cell: tuple[float, float], k_m: float = 1.0) -> Decision:
     cells[30, 39:122] = OCCUPIED
     cells[21:30, 40:121] = FREE
     grid = Grid.from_cells(cells)
-    prior = Prior(grid, Drift((0.0, 0.0), (0.0, 0.0), 0.0), (xy(pred_cell),), (k_m,))
+    prior = Prior(grid, (xy(pred_cell),), (k_m,))
     obs = Observation(grid, (slice(0, 51), slice(0, 161)), ROBOT, xy(ROBOT), 0.0, (), ("toilet",), prior, 5,
                       np.array([ROBOT]), np.full(grid.shape, np.inf))
     return Decision(obs, RobotModel())

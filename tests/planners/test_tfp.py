@@ -15,7 +15,7 @@ from alcon.semantics.embeddings import Similarity, TableSimilarity
 from alcon.semantics.score_map import on_score_map
 from alcon.sim.detection import Detection
 from alcon.sim.observation import Observation
-from alcon.sim.prior import Drift, Prior
+from alcon.sim.prior import Prior
 from alcon.sim.robot import RobotModel
 from alcon.world.grid import FREE, OCCUPIED, UNKNOWN, Grid
 
@@ -34,7 +34,7 @@ def _hall() -> Grid:
 
 def _obs(detections=(), targets=("toilet",), robot=(30, 100)) -> Observation:
     grid = _hall()
-    prior = Prior(grid, Drift((0.0, 0.0), (0.0, 0.0), 0.0), ((1.0, 1.0),), (1.0,))
+    prior = Prior(grid, ((1.0, 1.0),), (1.0,))
     xy = tuple(float(v) for v in grid.cell_to_world(robot))
     return Observation(
         internal=grid,

@@ -451,7 +451,7 @@ def _observation(case: dict[str, Any]) -> Any:
     robot_xy = frame.cell_to_world(np.asarray(case["robot"]))
     pvp_xy = [tuple(float(v) for v in frame.cell_to_world(np.asarray(p))) for p in case["pvps"]]
     pred = [(x + case["offset"][0], y + case["offset"][1]) for x, y in pvp_xy]
-    prior = Prior(truth, Drift(pvp_xy[0], case["offset"], case["rotation"]), tuple(pred), tuple(case["k"] for _ in pred))
+    prior = Prior(Drift(pvp_xy[0], case["offset"], case["rotation"]).moved_grid(truth), tuple(pred), tuple(case["k"] for _ in pred))
     return Observation(
         internal=internal,
         window=_known_window(cells),

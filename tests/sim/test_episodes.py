@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
+from functools import partial
 
 import numpy as np
 import pytest
@@ -174,7 +175,8 @@ def marker_grid() -> tuple[Grid, tuple[float, float]]:
 
 def test_prior_grid_is_the_truth_translated_by_the_offset() -> None:
     grid, pvp = marker_grid()
-    prior = Prior(grid, Drift(pvp, (0.3, -0.2), 0.0), ((pvp[0] + 0.3, pvp[1] - 0.2),), (1.0,))
+    drift = Drift(pvp, (0.3, -0.2), 0.0)
+    prior = Prior(partial(drift.moved_grid, grid), ((pvp[0] + 0.3, pvp[1] - 0.2),), (1.0,))
     # x + 0.3 m is 3 columns, y - 0.2 m is 2 rows down.
     assert np.argwhere(prior.grid.cells == OCCUPIED).tolist() == [[18, 33]]
     assert (prior.grid.cells[0:39, 3:41] == grid.cells[2:41, 0:38]).all()
@@ -182,13 +184,13 @@ def test_prior_grid_is_the_truth_translated_by_the_offset() -> None:
     assert (prior.grid.cells == UNKNOWN).sum() == 2 * 41 + 3 * 41 - 2 * 3
     assert (prior.grid.cells[39:, :] == UNKNOWN).all() and (prior.grid.cells[:, :3] == UNKNOWN).all()
     assert prior.grid.frame == grid.frame
-    assert prior.drift.apply(grid.cell_to_world((20, 30))) == pytest.approx(grid.cell_to_world((18, 33)))
+    assert drift.apply(grid.cell_to_world((20, 30))) == pytest.approx(grid.cell_to_world((18, 33)))
 
 
 def test_prior_rotation_turns_about_the_pvp() -> None:
     grid, pvp = marker_grid()
     drift = Drift(pvp, (0.3, -0.2), math.pi / 2)
-    prior = Prior(grid, drift, ((pvp[0] + 0.3, pvp[1] - 0.2),), (1.0,))
+    prior = Prior(partial(drift.moved_grid, grid), ((pvp[0] + 0.3, pvp[1] - 0.2),), (1.0,))
     # 1 m east of the PVP turns to 1 m north of it, then moves by the offset: (20+10-2, 20+3).
     assert np.argwhere(prior.grid.cells == OCCUPIED).tolist() == [[28, 23]]
     assert drift.apply(np.array(grid.cell_to_world((20, 30)))) == pytest.approx(grid.cell_to_world((28, 23)))

@@ -50,7 +50,7 @@ from alcon.planning.decision import Decision
 from alcon.sim.detection import Detection
 from alcon.sim.episodes import EpisodeConfig
 from alcon.sim.observation import Observation
-from alcon.sim.prior import Drift, Prior
+from alcon.sim.prior import Prior
 from alcon.sim.robot import RobotModel
 from alcon.sim.simulation import Simulation
 from alcon.world.grid import Grid, heading_rad
@@ -374,8 +374,7 @@ class WaypointPlanner:
         if not first:
             warnings.warn("the internal map outgrew the planning frame: the frame grew and the planner starts afresh", stacklevel=3)
         frame = self._map.frame
-        no_drift = Drift((0.0, 0.0), (0.0, 0.0), 0.0)  # a robot does not know its map's drift
-        self._prior = Prior(Grid(self._map.resample(self._prior_map), frame), no_drift, self._predictions, self._k)
+        self._prior = Prior(Grid(self._map.resample(self._prior_map), frame), self._predictions, self._k)
         self._views.place(frame, shift)
         if first:
             return

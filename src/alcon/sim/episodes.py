@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import partial
 
 import numpy as np
 
@@ -131,7 +132,7 @@ class EpisodeSpec:
     def prior(self, scene: Scene) -> Prior:
         t0 = self.targets[0]
         drift = Drift(t0.pvp_xy, (t0.pred_xy[0] - t0.pvp_xy[0], t0.pred_xy[1] - t0.pvp_xy[1]), t0.rotation_rad)
-        return Prior(scene.grid, drift, tuple(t.pred_xy for t in self.targets), tuple(t.k_m for t in self.targets))
+        return Prior(partial(drift.moved_grid, scene.grid), tuple(t.pred_xy for t in self.targets), tuple(t.k_m for t in self.targets))
 
 
 def _uniform_in_disk(rng: np.random.Generator, r_min: float, r_max: float) -> np.ndarray:

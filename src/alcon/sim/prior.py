@@ -1,9 +1,12 @@
-"""The drifted prior map handed to the planner (SPEC §4.6).
+"""The drifted prior map handed to the planner (SPEC §4.6, §4.12).
 
-The prior is the ground truth moved by the SLAM drift: a true world point ``x`` appears in the
-prior at ``T(x) = R(theta) (x - pvp) + pvp + e``, so the true PVP appears at the predicted PVP
-``pvp + e``. The planner gets the moved obstacle grid, the predicted PVP(s) and K, all in the
-internal map's frame.
+:class:`Prior` is what the planner is told: an obstacle grid in the internal map's frame, the
+predicted PVP(s) and K. How its grid is made is the drift model's business:
+
+* ``rigid`` (:class:`Drift`, the paper table's protocol): the ground truth moved as one block, a
+  true world point ``x`` appearing at ``T(x) = R(theta) (x - pvp) + pvp + e``, so the true PVP
+  appears at the predicted PVP ``pvp + e``;
+* ``mapped`` (:mod:`alcon.sim.mapped_prior`): the map a SLAM front-end builds along a drifting route.
 
 :func:`write_prior_map` (``alcon maps prior``) writes an episode's drifted obstacle map, in the
 true map's frame, as ROS YAML + PGM for RViz or Nav2 next to the true map.
@@ -12,6 +15,7 @@ true map's frame, as ROS YAML + PGM for RViz or Nav2 next to the true map.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
@@ -49,15 +53,26 @@ class Drift:
         moved: np.ndarray = rotated + np.asarray(self.pvp_xy) + np.asarray(self.offset_xy)
         return moved
 
+    def moved_grid(self, truth: Grid) -> Grid:
+        """``truth`` moved by the drift, resampled into its own frame (nearest cell)."""
+        pvp = truth.world_to_float_cell(self.pvp_xy)
+        pred = truth.world_to_float_cell(np.asarray(self.pvp_xy) + self.offset_xy)
+        c, s = math.cos(self.rotation_rad), math.sin(self.rotation_rad)
+        # Inverse rotation in (row, col) = (y, x) order, mapping prior cells back to true cells.
+        inverse = np.array([[c, -s], [s, c]])
+        offset = pvp - inverse @ pred
+        cells = ndimage.affine_transform(truth.cells, inverse, offset=offset, order=0, mode="constant", cval=UNKNOWN)
+        return Grid(cells.astype(np.uint8), truth.frame)
+
 
 @dataclass(frozen=True, eq=False)
 class Prior:
-    """What the planner knows from the prior map."""
+    """What the planner knows from the prior map (SPEC §7): no ground truth, only the map, the
+    predictions and K."""
 
-    truth: Grid
-    """Ground truth the prior grid is derived from (planners must use ``grid``, not this)."""
-    drift: Drift
-    """Drift of the obstacle grid (that of the first candidate PVP)."""
+    source: Grid | Callable[[], Grid]
+    """The obstacle grid in the internal map's frame, or how to make it when first read (a drift
+    model's map costs time, and only the prior-based planners read it)."""
     predictions_xy: tuple[tuple[float, float], ...]
     """Predicted PVP of each candidate (m)."""
     k_m: tuple[float, ...]
@@ -65,17 +80,8 @@ class Prior:
 
     @cached_property
     def grid(self) -> Grid:
-        """The drifted obstacle grid, resampled into the internal map's frame (nearest cell)."""
-        pvp = self.truth.world_to_float_cell(self.drift.pvp_xy)
-        pred = self.truth.world_to_float_cell(np.asarray(self.drift.pvp_xy) + self.drift.offset_xy)
-        c, s = math.cos(self.drift.rotation_rad), math.sin(self.drift.rotation_rad)
-        # Inverse rotation in (row, col) = (y, x) order, mapping prior cells back to true cells.
-        inverse = np.array([[c, -s], [s, c]])
-        offset = pvp - inverse @ pred
-        cells = ndimage.affine_transform(
-            self.truth.cells, inverse, offset=offset, order=0, mode="constant", cval=UNKNOWN
-        )
-        return Grid(cells.astype(np.uint8), self.truth.frame)
+        """The prior's obstacle grid, in the internal map's frame."""
+        return self.source if isinstance(self.source, Grid) else self.source()
 
 
 @dataclass(frozen=True)
