@@ -20,9 +20,9 @@ from visualization_msgs.msg import Marker, MarkerArray
 from alcon.errors import AlconError
 from alcon.planners.waypoint import Candidate, ObjectDetection
 from alcon.ros.core import TaskOptions
-from alcon.ros.messages import detection_markers, make_header, map_message, quaternion_of_yaw
 from alcon.ros.node import init_ros
 from alcon.ros.robot import Report, RosLink, SimConfig, Stamps
+from alcon.ros.ros1_messages import detection_markers, make_header, map_message, quaternion_of_yaw
 from alcon.world.grid import FREE
 from alcon.world.map_io import RosMap, rosmap_to_grid
 
@@ -114,7 +114,7 @@ def main(case: str) -> None:
         rospy.set_param(f"{p.link.node}/candidate_labels", [c.label for c in TASK])
         rospy.set_param(f"{p.link.node}/candidate_k_m", [c.k_m for c in TASK])
         rospy.set_param(f"{p.link.node}/planner", "nf")
-        from alcon.ros.messages import candidates_message
+        from alcon.ros.ros1_messages import candidates_message
 
         p.link.task_pub.publish(candidates_message(TASK, p.stamps.next(), "map"))
         time.sleep(1.0)

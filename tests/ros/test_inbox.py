@@ -1,13 +1,9 @@
-"""When the node steps and on what: the :class:`Inbox`'s snapshots, on a clock the test turns (no master)."""
+"""When the node steps and on what: the :class:`Inbox`'s snapshots, on a clock the test turns (no ROS at all)."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
-from ros_harness import NO_ROSPY
-
-pytest.importorskip("rospy", reason=NO_ROSPY)
-pytest.importorskip("visualization_msgs.msg", reason=NO_ROSPY)
 
 from alcon.errors import AlconError
 from alcon.planners.waypoint import Candidate, ObjectDetection
@@ -99,14 +95,14 @@ def test_reaching_the_goal_waits_for_a_map_then_goes_ahead() -> None:
     box.put_map(11 * S, "map", MAP)
     job = box.take()
     assert isinstance(job, StepJob)
-    box.done(job, Output(Goal(11 * S, "map", (0.75, 0.75), 0.0, (0.75, 0.75)), "frontier"))
+    box.done(job, Output(Goal(11 * S, "map", (0.75, 0.75), 0.0, None), "frontier"))
     box.put_pose(12 * S, (0.5, 0.5, 0.0))
     box.put_pose(13 * S, (0.7, 0.8, 0.0))  # within 0.2 m of the goal
     assert box.take() is None
     clock.now += 1.5
     job = box.take()
     assert isinstance(job, StepJob) and job.trigger == "reached" and job.pose == (0.7, 0.8, 0.0) and job.views == ((0.5, 0.5, 0.0),)
-    box.done(job, Output(Goal(11 * S, "map", (0.7, 0.8), 0.0, (0.7, 0.8)), "done"))
+    box.done(job, Output(Goal(11 * S, "map", (0.7, 0.8), 0.0, None), "done"))
     box.put_pose(14 * S, (0.7, 0.8, 0.0))
     clock.now += 10
     assert box.take() is None  # "done" is no goal to reach, and there is no timer
@@ -135,11 +131,26 @@ def test_a_step_on_a_map_returns_a_free_goal_on_it() -> None:
     out = core.run(StepJob(2, "map", m, (), (1.0, 1.0, 0.0), (), "map"))
     assert out is not None and out.goal is not None and out.status == "frontier"
     x, y = out.goal.xy
-    assert data[int(y / 0.1), int(x / 0.1)] == 0 and out.goal.look_at_xy == out.goal.xy
+    assert data[int(y / 0.1), int(x / 0.1)] == 0 and out.goal.look_at_xy is None  # a frontier: no point to face
     refused: list[str] = []
     core.log = lambda level, line: refused.append(line)
     assert core.run(StepJob(3, "map", m, (), (3.5, 2.9, 0.0), (), "map")) is None  # the pose is off the map
     assert len(refused) == 1 and "no step" in refused[0]
+
+
+def test_a_goal_that_faces_a_detection_carries_its_look_at_point() -> None:
+    data = np.full((30, 30), -1, np.int8)
+    data[5:25, 5:15] = 0
+    m = RosMap(data, 0.1, (0.0, 0.0, 0.0))
+    core = PlannerCore()
+    core.run(StartJob(Task(1, TASK, TaskOptions("nf")), m))
+    bed = ObjectDetection("bed", (1.0, 2.4), (0.2, 0.2), id=1)  # box x 0.9..1.1, y 2.3..2.5
+    out = core.run(StepJob(2, "map", m, (), (1.0, 0.6, 0.0), (bed,), "map"))
+    # The reachable cell nearest the robot (row 6, col 10) within 1.2 m of the box: row 11 (y 1.15,
+    # 1.15 m below it), col 10; it faces the box's nearest point, (1.05, 2.3), due +y.
+    assert out is not None and out.goal is not None and out.status == "approach target"
+    assert out.goal.xy == pytest.approx((1.05, 1.15)) and out.goal.look_at_xy == pytest.approx((1.05, 2.3))
+    assert out.goal.yaw_rad == pytest.approx(np.pi / 2)
 
 
 def test_task_options_from_parameters() -> None:

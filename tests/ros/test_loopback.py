@@ -17,20 +17,16 @@ from nav_msgs.msg import OccupancyGrid
 from alcon.eval.runner import RunConfig, run_episode
 from alcon.planners.waypoint import Candidate
 from alcon.ros.core import Inbox, PlannerCore, StartJob, StepJob, SyncConfig, Task, TaskOptions
-from alcon.ros.messages import (
+from alcon.ros.messages import read_candidates, read_look_at, read_map, read_markers, read_pose
+from alcon.ros.robot import EpisodeRobot, Report, play
+from alcon.ros.ros1_messages import (
     candidates_message,
     detection_markers,
     goal_message,
     look_at_message,
     map_message,
     pose_message,
-    read_candidates,
-    read_map,
-    read_markers,
-    read_point,
-    read_pose,
 )
-from alcon.ros.robot import EpisodeRobot, Report, play
 from alcon.world.map_io import RosMap
 
 
@@ -41,6 +37,7 @@ class Loopback:
         self.inbox = Inbox(SyncConfig(replan_period_s=0.0))
         self.core = PlannerCore()
         self.steps = 0
+        self.looks: list[tuple[float, float] | None] = []
 
     def send_task(self, prior: RosMap, candidates: Sequence[Candidate], options: TaskOptions, stamp: int) -> None:
         self.inbox.put_prior(stamp, read_map(wire(map_message(prior, stamp, "map"))))
@@ -57,7 +54,7 @@ class Loopback:
         msg = wire(map_message(report.internal, stamp, "map"), OccupancyGrid)
         self.inbox.put_map(stamp, "map", read_map(msg))
 
-    def receive(self, stamp: int) -> tuple[tuple[float, float], tuple[float, float]]:
+    def receive(self, stamp: int) -> tuple[tuple[float, float], tuple[float, float] | None]:
         for _ in range(3):
             job = self.inbox.take()
             assert job is not None, "every input is there: a job is due at once"
@@ -68,7 +65,9 @@ class Loopback:
                 assert out is not None and out.goal is not None and job.stamp == stamp
                 g = out.goal
                 _, (x, y, _yaw) = read_pose(wire(goal_message(g.xy, g.yaw_rad, g.stamp, "map")))
-                _, look = read_point(wire(look_at_message(g.look_at_xy, g.stamp, "map")))
+                _, look = read_look_at(wire(look_at_message(g.look_at_xy, g.stamp, "map")))
+                assert look == g.look_at_xy  # None (NaN on the wire) or the point, exactly
+                self.looks.append(look)
                 return (x, y), look
             assert isinstance(job, StartJob)
         raise AssertionError("no step")
@@ -90,3 +89,4 @@ def test_an_episode_through_the_messages_is_the_benchmarks(planner: str) -> None
         direct = run_episode(CONFIG, robot.spec, planner)
         assert dataclasses.replace(row, decision_ms_median=0.0) == dataclasses.replace(direct, decision_ms_median=0.0)
         assert link.steps == row.decisions
+        assert None in link.looks  # frontiers face the unknown side: no look-at point on the wire

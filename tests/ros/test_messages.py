@@ -1,42 +1,46 @@
-"""The conversions between ROS messages and the module's types, through the wire format (no master)."""
+"""The plain conversions on stand-ins with the messages' fields, and the ROS-free modules imported
+and run with ROS blocked (no rospy, no genpy, no message package)."""
 
 from __future__ import annotations
 
 import math
+import subprocess
+import sys
+from types import SimpleNamespace as NS
 
 import numpy as np
 import pytest
-from ros_harness import NO_ROSPY, wire
-
-pytest.importorskip("rospy", reason=NO_ROSPY)
-pytest.importorskip("visualization_msgs.msg", reason=NO_ROSPY)
-
-from geometry_msgs.msg import PoseArray, PoseStamped, Quaternion
-from nav_msgs.msg import OccupancyGrid
-from rospy.numpy_msg import numpy_msg
-from visualization_msgs.msg import Marker, MarkerArray
 
 from alcon.errors import AlconError
 from alcon.planners.waypoint import Candidate, ObjectDetection
 from alcon.ros.messages import (
-    candidates_message,
+    NO_LOOK_AT,
+    OBJECT_NS,
+    ROOM_NS,
+    MarkerFields,
     cell_class_at,
-    detection_markers,
-    make_header,
-    map_message,
-    pose_message,
-    quaternion_of_yaw,
+    detection_marker_fields,
+    look_at_xyz,
+    map_cells,
+    quaternion_xyzw,
     read_candidates,
+    read_look_at,
     read_map,
     read_markers,
     read_pose,
     stamp_ns,
+    stamp_parts,
     yaw_of_quaternion,
 )
 from alcon.world.grid import FREE, OCCUPIED, UNKNOWN
 from alcon.world.map_io import RosMap
 
 STAMP = 1_700_000_000_123_456_789
+HALF = math.sqrt(0.5)
+
+
+def header() -> NS:
+    return NS(stamp=NS(secs=1_700_000_000, nsecs=123_456_789), frame_id="map")
 
 
 def a_map(res: float = 0.05) -> RosMap:
@@ -46,15 +50,34 @@ def a_map(res: float = 0.05) -> RosMap:
     return RosMap(data, res, (-1.5, 2.25, 0.0))
 
 
-@pytest.mark.parametrize("cls", [OccupancyGrid, numpy_msg(OccupancyGrid)])
-def test_a_map_survives_the_wire_cell_for_cell(cls) -> None:
+def point(x: float, y: float) -> NS:
+    return NS(header=header(), point=NS(x=x, y=y, z=0.0))
+
+
+def test_stamps_split_and_join_exactly() -> None:
+    assert stamp_parts(STAMP) == (1_700_000_000, 123_456_789)
+    assert stamp_parts(999_999_999) == (0, 999_999_999)
+    assert stamp_ns(header()) == STAMP
+
+
+def test_a_yaw_is_a_rotation_about_z_and_back() -> None:
+    assert quaternion_xyzw(math.pi / 2) == pytest.approx((0.0, 0.0, HALF, HALF))
+    assert yaw_of_quaternion(NS(x=0.0, y=0.0, z=HALF, w=HALF)) == pytest.approx(math.pi / 2)
+    assert yaw_of_quaternion(NS(x=0.0, y=0.0, z=2.0, w=0.0)) == pytest.approx(math.pi)  # normalised first
+    with pytest.raises(AlconError, match="zero quaternion"):
+        yaw_of_quaternion(NS(x=0.0, y=0.0, z=0.0, w=0.0))
+
+
+def test_a_map_is_read_from_its_fields_row_0_first() -> None:
     m = a_map()
-    msg = wire(map_message(m, STAMP, "map", cls), cls)
-    back = read_map(msg)
-    assert np.array_equal(back.data, m.data) and back.origin == m.origin
-    assert back.resolution == 0.05  # float32 on the wire; read as the decimal it was
-    assert stamp_ns(msg.header) == STAMP and msg.header.frame_id == "map"
-    assert (msg.info.width, msg.info.height) == (6, 4)
+    cells = map_cells(m)
+    assert cells.dtype == np.int8 and cells.shape == (24,)
+    assert list(cells[:6]) == [100] * 6 and list(cells[6:12]) == [-1, 0, 0, 0, 0, -1]  # row 0 = min y first
+    origin = NS(position=NS(x=-1.5, y=2.25, z=0.0), orientation=NS(x=0.0, y=0.0, z=0.0, w=1.0))
+    for data in (cells, cells.tobytes(), list(cells)):
+        info = NS(resolution=float(np.float32(0.05)), width=6, height=4, origin=origin)
+        back = read_map(NS(header=header(), info=info, data=data))
+        assert np.array_equal(back.data, m.data) and back.origin == (-1.5, 2.25, 0.0) and back.resolution == 0.05
 
 
 def test_cells_are_classified_as_the_planner_does() -> None:
@@ -65,67 +88,69 @@ def test_cells_are_classified_as_the_planner_does() -> None:
     assert cell_class_at(m, (-1.6, 2.3)) is None
 
 
-def broken(change) -> OccupancyGrid:
-    msg = wire(map_message(a_map(), STAMP, "map"))
-    change(msg)
-    return msg
+def test_a_pose_is_read_and_a_bad_one_refused() -> None:
+    def pose(x: float, y: float) -> NS:
+        return NS(header=header(), pose=NS(position=NS(x=x, y=y, z=0.0), orientation=NS(x=0.0, y=0.0, z=math.sin(0.5), w=math.cos(0.5))))
 
-
-@pytest.mark.parametrize(("change", "says"), [
-    (lambda m: setattr(m, "data", m.data[:-1]), "holds 23 cells, not width x height = 6 x 4 = 24"),
-    (lambda m: setattr(m.info, "resolution", 0.0), "resolution must be > 0 m"),
-    (lambda m: setattr(m.info, "resolution", math.nan), "resolution must be finite"),
-    (lambda m: setattr(m.info, "width", 0), "is empty"),
-    (lambda m: setattr(m.info.origin.position, "x", math.inf), "origin x must be finite"),
-    (lambda m: setattr(m.info.origin, "orientation", quaternion_of_yaw(0.3)), "origin is rotated"),
-    (lambda m: setattr(m, "data", (101,) + tuple(m.data)[1:]), "must be -1 (unknown) or 0..100"),
-])
-def test_a_broken_map_is_refused_with_its_problem(change, says: str) -> None:
-    with pytest.raises(AlconError, match=says.replace("(", r"\(").replace(")", r"\)").replace("+", r"\+")):
-        read_map(broken(change), "internal map")
-
-
-def test_a_zero_quaternion_origin_is_no_rotation() -> None:
-    msg = broken(lambda m: setattr(m.info.origin, "orientation", Quaternion(0, 0, 0, 0)))
-    assert read_map(msg).origin == (-1.5, 2.25, 0.0)
-
-
-def test_a_pose_keeps_its_heading_and_a_bad_one_is_refused() -> None:
-    for yaw in (0.0, 1.0, -3.0, 7.5):
-        stamp, (x, y, back) = read_pose(wire(pose_message((1.25, -2.0, yaw), STAMP, "map")))
-        assert (stamp, x, y) == (STAMP, 1.25, -2.0)
-        assert abs(math.remainder(back - yaw, 2 * math.pi)) < 1e-12
-    nan = pose_message((1.0, 2.0, 0.0), STAMP, "map")
-    nan.pose.position.y = math.nan
+    stamp, (x, y, yaw) = read_pose(pose(1.25, -2.0))
+    assert (stamp, x, y) == (STAMP, 1.25, -2.0) and yaw == pytest.approx(1.0)
     with pytest.raises(AlconError, match="pose's y must be finite"):
-        read_pose(nan)
-    zero = PoseStamped(header=make_header(STAMP, "map"))
-    with pytest.raises(AlconError, match="zero quaternion"):
-        read_pose(zero)
-    tilted = Quaternion(*np.array([0.1, 0.2, math.sin(0.4), math.cos(0.4)]) / np.linalg.norm([0.1, 0.2, math.sin(0.4), math.cos(0.4)]))
-    assert -math.pi <= yaw_of_quaternion(tilted) <= math.pi
+        read_pose(pose(1.0, math.nan))
+    with pytest.raises(AlconError, match="goal is not a geometry_msgs/PoseStamped"):
+        read_pose(NS(header=header()), "goal")
 
 
-def test_detections_survive_the_wire_and_markers_follow_rviz() -> None:
-    dets = [ObjectDetection("sofa", (1.0, 2.0), (0.8, 0.4), id=3), ObjectDetection("kitchen", (4.0, 1.0), (3.0, 2.0), kind="room", id=3)]
-    updates, problems = read_markers(wire(detection_markers(dets, STAMP, "map")))
-    assert not problems
-    assert [u.action for u in updates] == ["clear", "set", "set"] and all(u.stamp == STAMP for u in updates)
-    assert [u.detection for u in updates[1:]] == dets  # the same id in two namespaces: two instances
-    header = make_header(STAMP, "map")
-    by_ns = Marker(header=header, ns="chair", id=1, action=Marker.ADD)
-    by_ns.scale.x = by_ns.scale.y = 0.5
-    nameless = Marker(header=header, ns="", id=2, action=Marker.ADD)
-    gone = Marker(header=header, ns="chair", id=1, action=Marker.DELETE)
-    updates, problems = read_markers(wire(MarkerArray([by_ns, nameless, gone])))
-    assert updates[0].detection is not None and updates[0].detection.label == "chair"
-    assert [u.action for u in updates] == ["set", "delete"]
-    assert len(problems) == 1 and "marker 1 (ns '', id 2) has no label" in problems[0]
+def test_no_look_at_point_is_nan_on_the_wire_and_none_back() -> None:
+    assert all(math.isnan(v) for v in NO_LOOK_AT) and look_at_xyz(None) is NO_LOOK_AT
+    assert look_at_xyz((1.5, -2.0)) == (1.5, -2.0, 0.0)
+    assert read_look_at(point(*NO_LOOK_AT[:2])) == (STAMP, None)
+    assert read_look_at(point(1.5, -2.0)) == (STAMP, (1.5, -2.0))
+    with pytest.raises(AlconError, match="look-at point's x must be finite"):
+        read_look_at(point(math.nan, 1.0))  # NaN in one coordinate only: broken, not absent
+    with pytest.raises(AlconError, match="look-at point's y must be finite"):
+        read_look_at(point(1.0, math.inf))
+    with pytest.raises(AlconError, match="look-at point is not a geometry_msgs/PointStamped"):
+        read_look_at(NS(header=header()))
+    with pytest.raises(AlconError, match="look-at point is not a geometry_msgs/PointStamped"):
+        read_look_at(NS(point=NS(x=math.nan, y=math.nan)))  # no header
+
+
+def marker(action: int, ns: str = "", id: int = 0, text: str = "", center=(0.0, 0.0), scale=(0.0, 0.0)) -> NS:
+    return NS(header=header(), ns=ns, id=id, action=action, text=text,
+              pose=NS(position=NS(x=center[0], y=center[1], z=0.0)), scale=NS(x=scale[0], y=scale[1], z=0.5))
+
+
+def test_detections_become_marker_fields_and_markers_become_detections() -> None:
+    dets = [ObjectDetection("sofa", (1.0, 2.0), (0.8, 0.4), id=3), ObjectDetection("kitchen", (4.0, 1.0), (3.0, 2.0), kind="room", id=3),
+            ObjectDetection("mug", (0.5, 0.25), (0.1, 0.1))]
+    fields = detection_marker_fields(dets)
+    assert fields == [
+        MarkerFields(OBJECT_NS, 3, "sofa", (1.0, 2.0), (0.8, 0.4, 0.5), (1.0, 0.5, 0.0, 0.8)),
+        MarkerFields(ROOM_NS, 3, "kitchen", (4.0, 1.0), (3.0, 2.0, 0.5), (0.2, 0.4, 1.0, 0.5)),
+        MarkerFields(OBJECT_NS, 2, "mug", (0.5, 0.25), (0.1, 0.1, 0.5), (1.0, 0.5, 0.0, 0.8)),  # no id: its index
+    ]
+    markers = [marker(3)] + [marker(0, f.ns, f.id, f.text, f.center_xy, f.scale_xyz[:2]) for f in fields]
+    updates, problems = read_markers(NS(markers=markers))
+    assert not problems and [u.action for u in updates] == ["clear", "set", "set", "set"]
+    assert [u.detection for u in updates[1:]] == [dets[0], dets[1], ObjectDetection("mug", (0.5, 0.25), (0.1, 0.1), id=2)]
+    updates, problems = read_markers(NS(markers=[
+        marker(0, "chair", 1, scale=(0.5, 0.5)),  # no text: the ns is the label
+        marker(0, "", 2),  # no label at all
+        marker(5, "chair", 4),  # no such action
+        marker(0, "chair", 5, scale=(-0.1, 0.2)),
+        marker(2, "chair", 1),  # DELETE
+        NS(ns="x"),  # not a marker
+    ]))
+    assert [u.action for u in updates] == ["set", "delete"] and updates[0].key == ("chair", 1)
+    assert updates[0].detection == ObjectDetection("chair", (0.0, 0.0), (0.5, 0.5), id=1)
+    assert len(problems) == 4
+    assert "marker 1 (ns '', id 2) has no label" in problems[0] and "unknown action 5" in problems[1]
+    assert "scale must not be negative" in problems[2] and "marker 5 is not a visualization_msgs/Marker" in problems[3]
 
 
 def test_the_task_takes_its_labels_and_k_from_parameters() -> None:
+    msg = NS(header=header(), poses=[NS(position=NS(x=1.0, y=2.0, z=0.0)), NS(position=NS(x=-3.0, y=0.5, z=0.0))])
     cands = [Candidate(1.0, 2.0, "bed", 0.5), Candidate(-3.0, 0.5, "tv", 2.0)]
-    msg = wire(candidates_message(cands, STAMP, "map"))
     assert read_candidates(msg, ["bed", "tv"], [0.5, 2.0]) == cands
     assert [c.k_m for c in read_candidates(msg, ["bed", "tv"], 1.5)] == [1.5, 1.5]
     with pytest.raises(AlconError, match="list of 2 strings"):
@@ -137,4 +162,54 @@ def test_the_task_takes_its_labels_and_k_from_parameters() -> None:
     with pytest.raises(AlconError, match="must be >= 0"):
         read_candidates(msg, ["bed", "tv"], -1.0)
     with pytest.raises(AlconError, match="no candidate"):
-        read_candidates(PoseArray(), [], 1.0)
+        read_candidates(NS(poses=[]), [], 1.0)
+
+
+WITHOUT_ROS = """
+import sys
+
+ROS = {"rospy", "genpy", "rosgraph", "roslib", "std_msgs", "geometry_msgs", "nav_msgs", "visualization_msgs", "rclpy"}
+
+
+class Blocker:
+    def find_spec(self, name, path=None, target=None):
+        if name.partition(".")[0] in ROS:
+            raise ModuleNotFoundError(f"blocked: {name}")
+        return None
+
+
+sys.meta_path.insert(0, Blocker())
+try:
+    import genpy  # noqa: F401
+except ModuleNotFoundError:
+    pass
+else:
+    raise SystemExit("the blocker let genpy in")
+
+from types import SimpleNamespace as NS
+
+import numpy as np
+
+import alcon.ros.cli, alcon.ros.robot  # noqa: F401, E401
+from alcon.planners.waypoint import Candidate
+from alcon.ros.core import PlannerCore, StartJob, StepJob, Task, TaskOptions
+from alcon.ros.messages import look_at_xyz, read_look_at
+from alcon.world.map_io import RosMap
+
+data = np.full((30, 30), -1, np.int8)
+data[5:25, 5:15] = 0
+m = RosMap(data, 0.1, (0.0, 0.0, 0.0))
+core = PlannerCore()
+core.run(StartJob(Task(1, (Candidate(0.5, 0.5, "bed", 1.0),), TaskOptions("nf")), m))
+out = core.run(StepJob(2, "map", m, (), (1.0, 1.0, 0.0), (), "map"))
+x, y, z = look_at_xyz(out.goal.look_at_xy)
+_, back = read_look_at(NS(header=NS(stamp=NS(secs=0, nsecs=2)), point=NS(x=x, y=y, z=z)))
+loaded = sorted(n for n in sys.modules if n.partition(".")[0] in ROS)
+print("status", out.status, "look-at", back, "ros modules", loaded)
+"""
+
+
+def test_the_core_and_the_conversions_run_without_ros() -> None:
+    done = subprocess.run([sys.executable, "-c", WITHOUT_ROS], capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip().splitlines()[-1] == "status frontier look-at None ros modules []", done.stdout

@@ -80,7 +80,7 @@ def _ros_sim(args: argparse.Namespace) -> int:
 
     from alcon._io import atomic_write_text
     from alcon.eval.runner import RunConfig
-    from alcon.world.catalog import open_workspace
+    from alcon.world.catalog import DEFAULT_FURNISH_SEED, open_workspace
 
     remaps = _remaps(args.ros_args)
     if args.episode < 0:
@@ -94,7 +94,7 @@ def _ros_sim(args: argparse.Namespace) -> int:
         if args.planner not in PLANNERS:
             raise AlconError(f"unknown planner '{args.planner}'; planners are {', '.join(PLANNERS)}")
     _need_rospy()
-    furnish_seed = None if args.no_furnish else 0
+    furnish_seed = None if args.no_furnish else DEFAULT_FURNISH_SEED
     open_workspace(args.workspace, furnish_seed)  # a bad map is refused before ROS is touched
     import rospy
 

@@ -3,7 +3,8 @@
 A ROS node hands every message it receives, converted (:mod:`alcon.ros.messages`), to an
 :class:`Inbox`; a worker thread takes jobs from it and runs them on a :class:`PlannerCore`, the
 :class:`~alcon.planners.waypoint.WaypointPlanner` of the current task, and publishes what comes
-back. Nothing here knows ROS, so a ROS 2 node would be the same thin layer over these two.
+back. Nothing here, nor in the conversions, imports ROS (the tests check it without ``rospy`` and
+``genpy``), so a ROS 2 node would be the same thin layer over these two.
 
 **When to step.** A step replans on a new internal map, when the robot reaches its goal, and on a
 timer (``replan_period_s``; 0 turns it off). ROS does not order messages across topics, so a step
@@ -66,7 +67,7 @@ class Topics:
     status: str = "alcon/status"
     """Out: each step's reason (``std_msgs/String``)."""
     look_at: str = "alcon/look_at"
-    """Out: the point to face on arrival, with every goal (``geometry_msgs/PointStamped``)."""
+    """Out: the point to face on arrival, with every goal (``geometry_msgs/PointStamped``; x, y, z NaN: none)."""
 
 
 @dataclass(frozen=True)
@@ -165,8 +166,8 @@ class Goal:
     xy: tuple[float, float]
     yaw_rad: float
     """The waypoint's heading; else from the robot toward the goal; else the robot's own."""
-    look_at_xy: tuple[float, float]
-    """The point to face on arrival: the goal's own ``xy`` when there is none."""
+    look_at_xy: tuple[float, float] | None
+    """The point to face on arrival; None: none in particular (the robot faces the unknown side)."""
 
 
 @dataclass(frozen=True)
@@ -431,5 +432,5 @@ class PlannerCore:
             yaw = math.atan2(xy[1] - job.pose[1], xy[0] - job.pose[0])
         else:
             yaw = job.pose[2]
-        look = xy if wp.look_at_xy is None else (float(wp.look_at_xy[0]), float(wp.look_at_xy[1]))
+        look = None if wp.look_at_xy is None else (float(wp.look_at_xy[0]), float(wp.look_at_xy[1]))
         return Output(Goal(job.stamp, job.frame_id, xy, yaw, look), wp.reason)

@@ -1,11 +1,14 @@
-"""Conversions between ROS 1 messages and the waypoint planner's types (SPEC §14).
+"""Conversions between ROS messages and the waypoint planner's types, without ROS (SPEC §14).
 
-Pure functions on the generated message classes (``genpy``): no node and no master are needed, so
-they are tested on their own. Every reader validates and raises one :class:`~alcon.errors.AlconError`
+Plain functions on the messages' fields: a reader takes any object with a message's fields (the
+``genpy`` classes of ROS 1, or a stand-in), a writer gives the plain values a message is filled
+with, so they import and run without ``rospy``, ``genpy`` or any message package.
+:mod:`alcon.ros.ros1_messages` puts those values into ROS 1's message objects; a ROS 2 node would
+do the same with its own. Every reader validates and raises one :class:`~alcon.errors.AlconError`
 naming the problem; the node logs it as one line and drops the message.
 
-Stamps are integer nanoseconds (``header.stamp.to_nsec()``), exact where float seconds are not.
-Frames are not transformed: every message is taken in the internal map's frame.
+Stamps are integer nanoseconds (a header's ``stamp.secs`` and ``stamp.nsecs``), exact where float
+seconds are not. Frames are not transformed: every message is taken in the internal map's frame.
 
 Encodings beyond the message types' own fields:
 
@@ -17,8 +20,9 @@ Encodings beyond the message types' own fields:
   ``DELETEALL`` marker stamped with the set's time first (also when the set is empty);
 * **the task** (``geometry_msgs/PoseArray``): one pose per PVP candidate (position only), with the
   labels and K as ROS parameters (:func:`read_candidates`);
-* **the look-at point** (``geometry_msgs/PointStamped``): published with every goal, stamped alike;
-  the goal's own position when the waypoint has no point to face.
+* **the look-at point** (``geometry_msgs/PointStamped``): published with every goal, stamped alike.
+  A waypoint with no point to face sends :data:`NO_LOOK_AT`, a point whose x, y and z are NaN;
+  :func:`read_look_at` reads it back as None, and refuses a point with only one of x, y NaN.
 """
 
 from __future__ import annotations
@@ -28,23 +32,27 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any, Literal
 
-import genpy
 import numpy as np
-from geometry_msgs.msg import Point, PointStamped, PoseArray, PoseStamped, Quaternion
-from geometry_msgs.msg import Pose as PoseMsg
-from nav_msgs.msg import OccupancyGrid
-from std_msgs.msg import Header
-from visualization_msgs.msg import Marker, MarkerArray
 
 from alcon.errors import AlconError, finite
-from alcon.planners.waypoint import Candidate, ObjectDetection, Pose, float32_decimal
+from alcon.planners.waypoint import Candidate, ObjectDetection, Pose
 from alcon.world.map_io import RosMap, rosmap_to_grid
+from alcon.world.occupancy import read_occupancy
 
 ROOM_NS: str = "room"
 """Marker namespace of room cues (their ``text`` is the room type)."""
 OBJECT_NS: str = "objects"
-"""Marker namespace :func:`detection_markers` gives objects (their ``text`` is the label)."""
-_ROTATION_TOL = 1e-9
+"""Marker namespace :func:`detection_marker_fields` gives objects (their ``text`` is the label)."""
+MARKER_ADD: int = 0
+"""``visualization_msgs/Marker`` ``ADD`` (``MODIFY`` has the same value)."""
+MARKER_DELETE: int = 2
+"""``visualization_msgs/Marker`` ``DELETE``."""
+MARKER_DELETEALL: int = 3
+"""``visualization_msgs/Marker`` ``DELETEALL``."""
+MARKER_CUBE: int = 1
+"""``visualization_msgs/Marker`` ``CUBE``, the type of the markers :func:`detection_marker_fields` gives."""
+NO_LOOK_AT: tuple[float, float, float] = (math.nan, math.nan, math.nan)
+"""The look-at point's (x, y, z) on the wire when a waypoint has none to face."""
 
 
 # ----------------------------------------------------------------------------------------- stamps, angles
@@ -55,85 +63,40 @@ def stamp_ns(header: Any) -> int:
     return int(header.stamp.secs) * 1_000_000_000 + int(header.stamp.nsecs)
 
 
-def make_header(stamp: int, frame_id: str) -> Header:
-    """A header stamped ``stamp`` (ns)."""
-    return Header(stamp=genpy.Time(stamp // 1_000_000_000, stamp % 1_000_000_000), frame_id=frame_id)
+def stamp_parts(stamp: int) -> tuple[int, int]:
+    """(secs, nsecs) of a stamp in nanoseconds, as a header's ``stamp`` holds it."""
+    return stamp // 1_000_000_000, stamp % 1_000_000_000
 
 
-def quaternion_of_yaw(yaw_rad: float) -> Quaternion:
-    """The rotation by ``yaw_rad`` about z."""
-    return Quaternion(0.0, 0.0, math.sin(yaw_rad / 2.0), math.cos(yaw_rad / 2.0))
-
-
-def _unit(q: Any, what: str, zero_is_identity: bool = False) -> tuple[float, float, float, float]:
-    x, y, z, w = (finite(getattr(q, k), f"{what} orientation {k}") for k in "xyzw")
-    n = math.sqrt(x * x + y * y + z * z + w * w)
-    if n < 1e-9:
-        if zero_is_identity:
-            return 0.0, 0.0, 0.0, 1.0
-        raise AlconError(f"{what} orientation is not a rotation (a zero quaternion)")
-    return x / n, y / n, z / n, w / n
+def quaternion_xyzw(yaw_rad: float) -> tuple[float, float, float, float]:
+    """(x, y, z, w) of the rotation by ``yaw_rad`` about z."""
+    return 0.0, 0.0, math.sin(yaw_rad / 2.0), math.cos(yaw_rad / 2.0)
 
 
 def yaw_of_quaternion(q: Any, what: str = "pose") -> float:
     """The heading (rad) of an orientation: its rotation about z, roll and pitch dropped."""
-    x, y, z, w = _unit(q, what)
+    x, y, z, w = (finite(getattr(q, k), f"{what} orientation {k}") for k in "xyzw")
+    n = math.sqrt(x * x + y * y + z * z + w * w)
+    if n < 1e-9:
+        raise AlconError(f"{what} orientation is not a rotation (a zero quaternion)")
+    x, y, z, w = x / n, y / n, z / n, w / n
     return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
 
 # ----------------------------------------------------------------------------------------- maps
 
 
-class _Cells(np.ndarray):
-    """int8 cells the ``rospy.numpy_msg`` classes can write: Debian's genpy calls
-    ``ndarray.tostring``, which numpy 2 no longer has."""
-
-    def tostring(self) -> bytes:
-        return self.tobytes()
-
-
-def map_message(m: RosMap, stamp: int, frame_id: str, cls: Any = OccupancyGrid) -> Any:
-    """A ``nav_msgs/OccupancyGrid`` of a map (row 0 = min y, as both store it); ``cls`` may be the
-    ``rospy.numpy_msg`` variant, which serialises the data without a Python list."""
-    msg = cls()
-    msg.header = make_header(stamp, frame_id)
-    info = msg.info
-    info.map_load_time = msg.header.stamp
-    info.resolution = float(m.resolution)
-    info.width, info.height = m.width, m.height
-    info.origin = PoseMsg(Point(float(m.origin[0]), float(m.origin[1]), 0.0), quaternion_of_yaw(float(m.origin[2])))
-    msg.data = np.ascontiguousarray(m.data, dtype=np.int8).reshape(-1).view(_Cells)
-    return msg
+def map_cells(m: RosMap) -> np.ndarray:
+    """A map's ``data`` field: its cells as one contiguous int8 row, row 0 = min y first (as both store it)."""
+    return np.ascontiguousarray(m.data, dtype=np.int8).reshape(-1)
 
 
 def read_map(msg: Any, what: str = "map") -> RosMap:
-    """The :class:`RosMap` of a ``nav_msgs/OccupancyGrid``, validated: resolution > 0, data of
-    width x height cells in -1..100, a finite, unrotated origin. The resolution, a float32 on the
-    wire, is read as the shortest decimal that gives it."""
-    try:
-        info, data = msg.info, msg.data
-        res = float32_decimal(finite(info.resolution, f"the {what}'s resolution"))
-        width, height = int(info.width), int(info.height)
-        position, orientation = info.origin.position, info.origin.orientation
-    except AttributeError as err:
-        raise AlconError(f"the {what} is not a nav_msgs/OccupancyGrid ({err})") from None
-    if res <= 0:
-        raise AlconError(f"the {what}'s resolution must be > 0 m, got {res:g}")
-    if width <= 0 or height <= 0:
-        raise AlconError(f"the {what} is empty ({width} x {height} cells)")
-    cells = np.frombuffer(data, dtype=np.int8) if isinstance(data, (bytes, bytearray)) else np.asarray(data)
-    if cells.size != width * height:
-        raise AlconError(f"the {what}'s data holds {cells.size} cells, not width x height = {width} x {height} = {width * height}")
-    if cells.dtype.kind not in "iu":
-        raise AlconError(f"the {what}'s data must be integer occupancy, got {cells.dtype}")
-    if cells.size and (int(cells.min()) < -1 or int(cells.max()) > 100):
-        raise AlconError(f"the {what}'s data must be -1 (unknown) or 0..100, found {int(cells.min())}..{int(cells.max())}")
-    ox, oy = finite(position.x, f"the {what}'s origin x"), finite(position.y, f"the {what}'s origin y")
-    qx, qy, qz, qw = _unit(orientation, f"the {what}'s origin", zero_is_identity=True)
-    if abs(qx) > _ROTATION_TOL or abs(qy) > _ROTATION_TOL or abs(qz) > _ROTATION_TOL:
-        yaw = math.degrees(math.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz)))
-        raise AlconError(f"the {what}'s origin is rotated (yaw {yaw:.3g} deg); only an unrotated origin is supported")
-    return RosMap(cells.astype(np.int8, copy=False).reshape(height, width), res, (ox, oy, 0.0))
+    """The :class:`RosMap` of a ``nav_msgs/OccupancyGrid``, validated as the waypoint module reads
+    every map (:func:`~alcon.world.occupancy.read_occupancy`): resolution > 0, data of width x
+    height cells in -1..100, a finite, unrotated origin. The resolution, a float32 on the wire, is
+    read as the shortest decimal that gives it."""
+    return read_occupancy(msg, what).rosmap()
 
 
 def map_geometry(m: RosMap) -> tuple[int, int, float, float, float]:
@@ -153,13 +116,7 @@ def cell_class_at(m: RosMap, xy: tuple[float, float]) -> int | None:
     return int(rosmap_to_grid(cell).cells[0, 0])
 
 
-# ----------------------------------------------------------------------------------------- poses
-
-
-def pose_message(pose: Pose, stamp: int, frame_id: str) -> PoseStamped:
-    """A ``geometry_msgs/PoseStamped`` of a pose (x m, y m, yaw rad)."""
-    x, y, yaw = pose
-    return PoseStamped(make_header(stamp, frame_id), PoseMsg(Point(float(x), float(y), 0.0), quaternion_of_yaw(float(yaw))))
+# ----------------------------------------------------------------------------------------- poses, points
 
 
 def read_pose(msg: Any, what: str = "pose") -> tuple[int, Pose]:
@@ -172,16 +129,6 @@ def read_pose(msg: Any, what: str = "pose") -> tuple[int, Pose]:
     return stamp, (x, y, yaw_of_quaternion(q, f"the {what}'s"))
 
 
-def goal_message(xy: tuple[float, float], yaw_rad: float, stamp: int, frame_id: str) -> PoseStamped:
-    """The goal for ``move_base_simple/goal``."""
-    return pose_message((xy[0], xy[1], yaw_rad), stamp, frame_id)
-
-
-def look_at_message(xy: tuple[float, float], stamp: int, frame_id: str) -> PointStamped:
-    """The point to face on arrival (the goal's own position: none in particular)."""
-    return PointStamped(make_header(stamp, frame_id), Point(float(xy[0]), float(xy[1]), 0.0))
-
-
 def read_point(msg: Any, what: str = "point") -> tuple[int, tuple[float, float]]:
     """(stamp ns, (x, y)) of a ``geometry_msgs/PointStamped``."""
     try:
@@ -189,6 +136,30 @@ def read_point(msg: Any, what: str = "point") -> tuple[int, tuple[float, float]]
     except AttributeError as err:
         raise AlconError(f"the {what} is not a geometry_msgs/PointStamped ({err})") from None
     return stamp, (finite(p.x, f"the {what}'s x"), finite(p.y, f"the {what}'s y"))
+
+
+def look_at_xyz(xy: tuple[float, float] | None) -> tuple[float, float, float]:
+    """The look-at point's (x, y, z) on the wire: :data:`NO_LOOK_AT` for None."""
+    return NO_LOOK_AT if xy is None else (float(xy[0]), float(xy[1]), 0.0)
+
+
+def read_look_at(msg: Any, what: str = "look-at point") -> tuple[int, tuple[float, float] | None]:
+    """(stamp ns, (x, y) or None) of a look-at ``geometry_msgs/PointStamped``: None when x and y
+    are both NaN (:data:`NO_LOOK_AT`); else as :func:`read_point`."""
+    try:
+        p = msg.point
+    except AttributeError as err:
+        raise AlconError(f"the {what} is not a geometry_msgs/PointStamped ({err})") from None
+    try:
+        absent = math.isnan(float(p.x)) and math.isnan(float(p.y))
+    except (AttributeError, TypeError, ValueError):
+        absent = False  # read_point names the problem
+    if not absent:
+        return read_point(msg, what)
+    try:
+        return stamp_ns(msg.header), None
+    except AttributeError as err:
+        raise AlconError(f"the {what} is not a geometry_msgs/PointStamped ({err})") from None
 
 
 # ----------------------------------------------------------------------------------------- detections
@@ -207,19 +178,33 @@ class MarkerUpdate:
     """The detection a ``set`` marker carries."""
 
 
-def detection_markers(detections: Sequence[ObjectDetection], stamp: int, frame_id: str) -> MarkerArray:
-    """The complete set of detections as a ``MarkerArray``: a ``DELETEALL`` marker, then one cube per
-    detection (``text`` = label; ``ns`` :data:`OBJECT_NS` or :data:`ROOM_NS`; ``id`` = the instance)."""
-    header = make_header(stamp, frame_id)
-    markers = [Marker(header=header, action=Marker.DELETEALL)]
+@dataclass(frozen=True)
+class MarkerFields:
+    """The fields of the ``ADD`` cube marker that carries one detection."""
+
+    ns: str
+    """:data:`ROOM_NS` for a room cue, else :data:`OBJECT_NS`."""
+    id: int
+    """The instance: the detection's ``id``, else its index in the set."""
+    text: str
+    """The label."""
+    center_xy: tuple[float, float]
+    """``pose.position`` x, y (m); the orientation is the identity."""
+    scale_xyz: tuple[float, float, float]
+    """The box's size x, y (m), and a height of 0.5 m for display."""
+    rgba: tuple[float, float, float, float]
+    """The colour for display: translucent blue for rooms, orange for objects."""
+
+
+def detection_marker_fields(detections: Sequence[ObjectDetection]) -> list[MarkerFields]:
+    """The cube markers of a complete set of detections, in order (sent after a ``DELETEALL`` marker)."""
+    out = []
     for i, d in enumerate(detections):
-        m = Marker(header=header, ns=ROOM_NS if d.kind == "room" else OBJECT_NS, id=i if d.id is None else int(d.id),
-                   type=Marker.CUBE, action=Marker.ADD, text=d.label)
-        m.pose = PoseMsg(Point(float(d.center_xy[0]), float(d.center_xy[1]), 0.0), Quaternion(0.0, 0.0, 0.0, 1.0))
-        m.scale.x, m.scale.y, m.scale.z = float(d.size_xy[0]), float(d.size_xy[1]), 0.5
-        m.color.r, m.color.g, m.color.b, m.color.a = (0.2, 0.4, 1.0, 0.5) if d.kind == "room" else (1.0, 0.5, 0.0, 0.8)
-        markers.append(m)
-    return MarkerArray(markers)
+        room = d.kind == "room"
+        out.append(MarkerFields(ROOM_NS if room else OBJECT_NS, i if d.id is None else int(d.id), d.label,
+                                (float(d.center_xy[0]), float(d.center_xy[1])), (float(d.size_xy[0]), float(d.size_xy[1]), 0.5),
+                                (0.2, 0.4, 1.0, 0.5) if room else (1.0, 0.5, 0.0, 0.8)))
+    return out
 
 
 def read_markers(msg: Any) -> tuple[list[MarkerUpdate], list[str]]:
@@ -232,13 +217,13 @@ def read_markers(msg: Any) -> tuple[list[MarkerUpdate], list[str]]:
         except (AttributeError, TypeError, ValueError) as err:
             problems.append(f"marker {i} is not a visualization_msgs/Marker ({err})")
             continue
-        if action == Marker.DELETEALL:
+        if action == MARKER_DELETEALL:
             updates.append(MarkerUpdate("clear", key, stamp))
             continue
-        if action == Marker.DELETE:
+        if action == MARKER_DELETE:
             updates.append(MarkerUpdate("delete", key, stamp))
             continue
-        if action != Marker.ADD:  # MODIFY is ADD's value
+        if action != MARKER_ADD:  # MODIFY is ADD's value
             problems.append(f"marker {i} (ns '{key[0]}', id {key[1]}) has an unknown action {action}")
             continue
         room = key[0] == ROOM_NS
@@ -261,12 +246,6 @@ def read_markers(msg: Any) -> tuple[list[MarkerUpdate], list[str]]:
 
 
 # ----------------------------------------------------------------------------------------- the task
-
-
-def candidates_message(candidates: Sequence[Candidate], stamp: int, frame_id: str) -> PoseArray:
-    """The task's PVP candidates as a ``PoseArray`` (the labels and K go to parameters)."""
-    poses = [PoseMsg(Point(float(c.x), float(c.y), 0.0), Quaternion(0.0, 0.0, 0.0, 1.0)) for c in candidates]
-    return PoseArray(make_header(stamp, frame_id), poses)
 
 
 def read_candidates(msg: Any, labels: Any, k_m: Any) -> list[Candidate]:

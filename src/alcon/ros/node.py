@@ -2,8 +2,10 @@
 
 Subscriptions convert each message (:mod:`alcon.ros.messages`) into the :class:`~alcon.ros.core.Inbox`;
 one worker thread takes the jobs, runs them on the :class:`~alcon.ros.core.PlannerCore` and
-publishes the look-at point, the goal and the status, in that order. Bad input logs one line
-naming the topic and the problem, and the message is dropped; the node keeps running.
+publishes (:mod:`alcon.ros.ros1_messages`) the look-at point, the goal and the status, in that
+order. With :class:`~alcon.ros.robot.RosLink` and the commands, this is the only code that imports
+``rospy``. Bad input logs one line naming the topic and the problem, and the message is dropped;
+the node keeps running.
 
 **Parameters** (private; the node's name is ``alcon``, so ``~planner`` is ``/alcon/planner``):
 
@@ -33,15 +35,8 @@ from typing import Any
 
 from alcon.errors import AlconError
 from alcon.ros.core import Inbox, Job, Output, PlannerCore, StartJob, SyncConfig, Task, TaskOptions, Topics, task_options, task_stamp
-from alcon.ros.messages import (
-    goal_message,
-    look_at_message,
-    read_candidates,
-    read_map,
-    read_markers,
-    read_pose,
-    stamp_ns,
-)
+from alcon.ros.messages import read_candidates, read_map, read_markers, read_pose, stamp_ns
+from alcon.ros.ros1_messages import goal_message, look_at_message
 
 NODE_NAME: str = "alcon"
 

@@ -2,9 +2,10 @@
 
 :class:`EpisodeRobot` is the episode with the benchmark's meaning of the options: episode ``I`` of
 ``RunConfig((workspace,), seed)`` (:func:`~alcon.eval.runner.episode_spec`), the simulator's stream
-``[seed, I, 1]``, and the protocol's own execution (:meth:`~alcon.planners.episode.EpisodeStepper.execute`:
-driving, bumps, views every 0.25 m, facing the look-at point or the unknown side on arrival, the
-"reached twice" scan, the budget). What it sends is what a robot stack has (SPEC §14): the prior
+``[seed, I, 1]``, and the protocol's own robot side (:meth:`~alcon.planners.episode.RobotSide.execute_waypoint`,
+as :func:`~alcon.planners.waypoint.play_episode` has it: driving on its own map, bumps, views every
+0.25 m, facing the look-at point or the unknown side on arrival, the "reached twice" scan, the
+budget). What it sends is what a robot stack has (SPEC §14): the prior
 map and the task, then at each decision every view pose since the last, the pose, the detections
 so far and the internal map. :func:`play` runs the loop over any :class:`Link`; :class:`RosLink` is
 the ROS one. The planner node gets the benchmark's planner stream ``[seed, I, 2]`` and phase 1
@@ -20,14 +21,11 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any, Protocol
 
-import numpy as np
-
 from alcon.errors import AlconError
 from alcon.eval.rows import EpisodeRow
 from alcon.eval.runner import RunConfig, episode_row, episode_spec, scene_for
-from alcon.planners.episode import EpisodeStepper
+from alcon.planners.episode import RobotSide
 from alcon.planners.waypoint import Candidate, ObjectDetection, Pose
-from alcon.planning.decision import Subgoal
 from alcon.ros.core import TaskOptions, Topics, task_stamp
 from alcon.sim.simulation import Simulation
 from alcon.world.map_io import RosMap, grid_to_rosmap
@@ -55,10 +53,9 @@ class EpisodeRobot:
         if spec is None:
             raise AlconError(f"episode {episode}: no solvable episode (start and target) on {', '.join(config.workspaces)}")
         self.config, self.spec = config, spec
-        scene = scene_for(spec.workspace, config.furnish_seed)
-        self.sim = Simulation(scene, spec, config.episode, np.random.default_rng([spec.seed, spec.episode, 1]))
-        # The stepper's own planner stream is never drawn for a choice: the node chooses.
-        self.stepper = EpisodeStepper(self.sim, np.random.default_rng([spec.seed, spec.episode, 2]))
+        scene = scene_for(spec.workspace, config.furnish_seed, config.robot)
+        self.sim = Simulation(scene, spec, config.episode, spec.sim_rng())
+        self.side = RobotSide(self.sim)  # the robot's part only: the node chooses
         self._fed = 0
 
     def task(self) -> tuple[RosMap, list[Candidate]]:
@@ -75,11 +72,11 @@ class EpisodeRobot:
 
     def begin(self) -> None:
         """The start scan."""
-        self.stepper.start()
+        self.side.start()
 
     @property
     def done(self) -> bool:
-        return self.stepper.done
+        return self.side.done
 
     def report(self) -> Report:
         sim = self.sim
@@ -92,8 +89,7 @@ class EpisodeRobot:
 
     def execute(self, goal_xy: tuple[float, float], look_at_xy: tuple[float, float] | None) -> None:
         """Spend one decision on the goal, as the benchmark does."""
-        cell = self.sim.scene.grid.frame.world_to_cell(goal_xy)
-        self.stepper.execute(self.stepper.decision(), Subgoal.at(cell, look_at_xy))
+        self.side.execute_waypoint(goal_xy, look_at_xy)
 
     def row(self, planner: str, times_ms: Sequence[float]) -> EpisodeRow:
         sim = self.sim
@@ -118,8 +114,8 @@ class Link(Protocol):
 
     def send_report(self, report: Report, view_stamps: Sequence[int], stamp: int) -> None: ...
 
-    def receive(self, stamp: int) -> tuple[tuple[float, float], tuple[float, float]]:
-        """The goal planned on the map stamped ``stamp`` and its look-at point."""
+    def receive(self, stamp: int) -> tuple[tuple[float, float], tuple[float, float] | None]:
+        """The goal planned on the map stamped ``stamp`` and its look-at point (None: none to face)."""
         ...
 
 
@@ -138,7 +134,7 @@ def play(robot: EpisodeRobot, link: Link, planner: str, stamps: Stamps | None = 
         link.send_report(report, view_stamps, stamp)
         goal, look = link.receive(stamp)
         times_ms.append((time.perf_counter() - t0) * 1e3)
-        robot.execute(goal, None if look == goal else look)
+        robot.execute(goal, look)
     return times_ms
 
 
@@ -181,7 +177,7 @@ class RosLink:
         self.detections_pub = rospy.Publisher(t.detections, MarkerArray, queue_size=100)
         self._cv = threading.Condition()
         self._goals: dict[int, tuple[float, float]] = {}
-        self._looks: dict[int, tuple[float, float]] = {}
+        self._looks: dict[int, tuple[float, float] | None] = {}
         self._subs = [rospy.Subscriber(t.goal, PoseStamped, self._on_goal, queue_size=None),
                       rospy.Subscriber(t.look_at, PointStamped, self._on_look, queue_size=None)]
         self.node = rospy.resolve_name(config.planner_node)
@@ -207,7 +203,7 @@ class RosLink:
         return str(self._rospy.get_param(f"{self.node}/planner", TaskOptions().planner))
 
     def send_task(self, prior: RosMap, candidates: Sequence[Candidate], options: TaskOptions, stamp: int) -> None:
-        from alcon.ros.messages import candidates_message, map_message
+        from alcon.ros.ros1_messages import candidates_message, map_message
 
         rospy, node = self._rospy, self.node
         params: dict[str, Any] = {
@@ -235,7 +231,7 @@ class RosLink:
             time.sleep(0.01)
 
     def send_report(self, report: Report, view_stamps: Sequence[int], stamp: int) -> None:
-        from alcon.ros.messages import detection_markers, map_message, pose_message
+        from alcon.ros.ros1_messages import detection_markers, map_message, pose_message
 
         frame = self.config.frame_id
         for pose, s in zip(report.views, view_stamps, strict=True):
@@ -244,7 +240,7 @@ class RosLink:
         self.detections_pub.publish(detection_markers(report.detections, stamp, frame))
         self.internal_pub.publish(map_message(report.internal, stamp, frame, self._grid))
 
-    def receive(self, stamp: int, timeout_s: float | None = None) -> tuple[tuple[float, float], tuple[float, float]]:
+    def receive(self, stamp: int, timeout_s: float | None = None) -> tuple[tuple[float, float], tuple[float, float] | None]:
         """The goal planned on the map stamped ``stamp`` and its look-at point; waits up to
         ``timeout_s`` (default ``reply_timeout_s``)."""
         timeout_s = self.config.reply_timeout_s if timeout_s is None else timeout_s
@@ -273,10 +269,10 @@ class RosLink:
             self._cv.notify_all()
 
     def _on_look(self, msg: Any) -> None:
-        from alcon.ros.messages import read_point
+        from alcon.ros.messages import read_look_at
 
         try:
-            stamp, xy = read_point(msg, "look-at point")
+            stamp, xy = read_look_at(msg)
         except AlconError as err:
             self._rospy.logwarn(f"{self._subs[1].resolved_name}: {err}; ignored")
             return
