@@ -27,7 +27,7 @@ def _k_range_options(p: argparse.ArgumentParser) -> None:
 
 def _protocol_options(p: argparse.ArgumentParser) -> None:
     """The episode protocol's options, shared by every command that draws episodes."""
-    from alcon.sim.episodes import EpisodeConfig
+    from alcon.sim.episodes import PRIOR_MODELS, EpisodeConfig
     from alcon.sim.robot import RobotModel
 
     d = EpisodeConfig()
@@ -36,6 +36,9 @@ def _protocol_options(p: argparse.ArgumentParser) -> None:
                    help=f"probability of a catastrophic prior failure (default {d.prior_failure_rate:g})")
     p.add_argument("--targets", type=int, default=d.n_targets, metavar="N",
                    help=f"candidate PVPs per episode; reaching any is success (default {d.n_targets})")
+    p.add_argument("--prior", choices=PRIOR_MODELS, default=d.prior_model,
+                   help=f"drift model of the prior map: rigid (the paper table's) or mapped (a SLAM map built along a "
+                        f"drifting route; K from its covariance) (default {d.prior_model})")
     p.add_argument("--robot-radius", type=float, default=RobotModel().radius_m, metavar="M",
                    help=f"the robot disc's radius (m; default {RobotModel().radius_m:g}): the clearance of every path")
     p.add_argument("--no-furnish", action="store_true", help="do not add furniture to real maps")
@@ -49,7 +52,7 @@ def _protocol(args: argparse.Namespace):  # -> tuple[EpisodeConfig, int | None, 
 
     try:
         episode = EpisodeConfig(k_min_m=args.k_min, k_max_m=args.k_max, prior_failure_rate=args.prior_failure_rate,
-                                n_targets=args.targets)
+                                n_targets=args.targets, prior_model=args.prior)
         robot = RobotModel(radius_m=args.robot_radius)
     except ValueError as err:
         raise AlconError(str(err)) from None
@@ -306,7 +309,7 @@ def _render(args: argparse.Namespace) -> int:
 
 
 def _add_maps(sub: argparse._SubParsersAction) -> None:
-    from alcon.sim.episodes import EpisodeConfig
+    from alcon.sim.episodes import PRIOR_MODELS, EpisodeConfig
 
     p = sub.add_parser("maps", help="show and convert maps (ROS map_server YAML+PGM, plain PNG) and export priors",
                        description="Map tools: facts about a map, conversion between ROS map YAML+PGM and plain PNG "
@@ -346,6 +349,8 @@ def _add_maps(sub: argparse._SubParsersAction) -> None:
     prior.add_argument("--episode", type=int, default=0, metavar="I", help="episode index within the run (default 0)")
     prior.add_argument("--prior-failure-rate", type=float, default=k_range.prior_failure_rate, metavar="P",
                        help="probability of a catastrophic prior failure")
+    prior.add_argument("--prior", choices=PRIOR_MODELS, default=k_range.prior_model,
+                       help="drift model: rigid, or mapped (the map built along a drifting route; --k is then ignored)")
     prior.add_argument("--no-furnish", action="store_true", help="do not add furniture to real maps")
     prior.set_defaults(func=_maps_prior)
 
@@ -402,9 +407,9 @@ def _maps_prior(args: argparse.Namespace) -> int:
     furnish_seed = None if args.no_furnish else DEFAULT_FURNISH_SEED
     _check_workspaces([args.workspace])
     if args.k is None:
-        config = EpisodeConfig(prior_failure_rate=args.prior_failure_rate)
+        config = EpisodeConfig(prior_failure_rate=args.prior_failure_rate, prior_model=args.prior)
     else:
-        config = EpisodeConfig(k_min_m=args.k, k_max_m=args.k, prior_failure_rate=args.prior_failure_rate)
+        config = EpisodeConfig(k_min_m=args.k, k_max_m=args.k, prior_failure_rate=args.prior_failure_rate, prior_model=args.prior)
     run = RunConfig((args.workspace,), args.seed, config, furnish_seed)
     spec = episode_spec(run, args.episode)
     if spec is None:

@@ -16,7 +16,10 @@ import pytest
 
 import alcon.sim.scene as scene_module
 from alcon.sim.episodes import EpisodeConfig, EpisodeSpec, TargetSpec, sample_episode
+from alcon.sim.lidar import Lidar, LidarConfig
+from alcon.sim.robot import RobotModel
 from alcon.sim.scene import ByteLru, Scene
+from alcon.sim.sensor import FovSensor
 from alcon.sim.simulation import Simulation
 from alcon.world.grid import FREE, OCCUPIED, Grid
 from alcon.world.workspace import Workspace, WorldObject
@@ -151,6 +154,29 @@ def test_a_scene_reports_its_memory_by_part(corridor: Callable[..., Workspace]) 
     assert scene.nbytes == 1200 + 1200 + 78 * 166 + 2400 + 128 * 16 + 1200 * 9
     rooms = Scene(corridor(with_rooms=True)).memory()
     assert rooms["workspace"] == 1200 + 4 * 1200  # plus the int32 room ids
+
+
+def test_a_scene_senses_with_its_robots_camera_whatever_sensor_it_is(corridor: Callable[..., Workspace]) -> None:
+    camera, lidar = Scene(corridor()), Scene(corridor(), RobotModel(fov=LidarConfig(range_m=3.2)))
+    assert isinstance(camera.sensor, FovSensor) and isinstance(lidar.sensor, Lidar)
+    assert lidar.memory()["sensor"] == 2 * 1200  # the opacity and its clearance, one byte a cell each
+    # In the open corridor both see the fridge's face from every cell within 1.6 m of its box; only
+    # the lidar sees it with its back turned, 1.2 m west of the box (x 9.7 - 0.2 - 1.2 m).
+    assert np.array_equal(camera.success_region(0), lidar.success_region(0))
+    assert camera.truth.recognises((8.3, 0.6), 0.0, np.array([0])) and lidar.truth.recognises((8.3, 0.6), math.pi, np.array([0]))
+    assert not camera.truth.recognises((8.3, 0.6), math.pi, np.array([0]))
+
+
+def test_a_scenes_graphs_are_built_when_first_asked_for(corridor: Callable[..., Workspace]) -> None:
+    scene = Scene(corridor())
+    assert scene.graph_if_built() is None and scene.truth.graph_if_built() is None
+    graph = scene.graph
+    assert scene.graph_if_built() is graph and scene.truth.graph_if_built() is graph  # one grid, one graph
+    fine = Scene(upsample(corridor(), 2))
+    planning = fine.graph
+    assert fine.graph_if_built() is planning and fine.truth.graph_if_built() is None  # the truth's: not yet
+    assert planning.mask.shape == (12, 100) and fine.truth.graph.mask.shape == (24, 200)
+    assert fine.memory()["truth.graph"] == 0  # the graph is its mask, counted as the traversable area
 
 
 def test_a_fine_map_reports_the_planning_grid_and_the_truth_apart(fine: Scene) -> None:

@@ -8,7 +8,9 @@ from collections.abc import Callable
 import numpy as np
 import pytest
 
+from alcon.sim.sensing import Sensor
 from alcon.sim.sensor import FovConfig, FovSensor
+from alcon.world.grid import GridFrame
 
 RES = 0.1
 SECTOR_M2 = math.pi * 3.2**2 * 40 / 360  # 3.5744 m²
@@ -207,6 +209,24 @@ def test_sees_any_agrees_with_visible_cells() -> None:
         for cell in [(30, 30), (30, 45), (44, 38), (30, 15), (5, 5), (30, 80)]:
             assert sensor.sees_any((30, 30), yaw, np.array([cell])) is (cell in seen), (yaw, cell)
     assert sensor.sees_any((30, 30), 0.0, np.zeros((0, 2), np.int64)) is False
+    # The interface's own answer, from the cells seen, is the sensor's fast one.
+    for yaw in (0.0, 1.0, -2.5):
+        for cell in [(30, 30), (30, 45), (44, 38), (30, 15), (5, 5), (30, 80), (-3, 30)]:
+            assert Sensor.sees_any(sensor, (30, 30), yaw, np.array([cell])) is sensor.sees_any((30, 30), yaw, np.array([cell]))
+
+
+def test_the_camera_is_a_sensor_whose_hits_are_the_opaque_cells_it_sees() -> None:
+    opaque = np.zeros((101, 101), dtype=bool)
+    opaque[40:61, 55] = True  # a wall 0.5 m ahead, 2 m long
+    camera = FovConfig().on_grid(opaque, GridFrame(opaque.shape, RES))
+    assert isinstance(camera, FovSensor) and isinstance(camera, Sensor)
+    assert (camera.range_m, camera.fov_deg, camera.resolution_m) == (3.2, 40.0, RES)
+    assert camera.nbytes == (101 + 2 * 33) ** 2  # the opacity padded by the reach, 33 cells a side
+    sight = camera.sense(CENTRE, 0.0)
+    assert np.array_equal(sight.cells, camera.visible_cells(CENTRE, 0.0)) and sight.cells[0].tolist() == [50, 50]
+    assert sight.hit.sum() == 3 and not sight.hit[0]
+    # The wall's cells within the 40 degree sector: rows 50 +- 5 * tan(20 degrees), i.e. 49..51.
+    assert as_set(sight.hit_cells) == {(49, 55), (50, 55), (51, 55)}
 
 
 def test_rays_built_in_chunks_are_the_rays_built_at_once(monkeypatch: pytest.MonkeyPatch) -> None:
@@ -227,17 +247,17 @@ def _unseen_by_tables(rays, padded: np.ndarray, idx: np.ndarray, base: np.ndarra
     end cell, no side ray whose far cell is clear reaches it."""
     flat = padded.ravel()
     width = padded.shape[1]
-    unseen = rays.centre.blocked(padded, idx, base)
+    unseen = rays.centre.obstructed(padded, idx, base)
     ends = rays.offsets[idx, 0] * width + rays.offsets[idx, 1]
     for side in (idx, idx + len(rays.offsets)):
         across = rays.across[side, 0] * width + rays.across[side, 1]
-        clear = ~flat[across + base] & ~rays.sides.blocked(padded, side, base)
+        clear = ~flat[across + base] & ~rays.sides.obstructed(padded, side, base)
         unseen &= ~(flat[ends + base] & clear)
     return unseen
 
 
 def test_the_compiled_test_is_the_table_rule_and_the_sector_is_in_sector() -> None:
-    """``FovRays.blocked`` and ``retry_sides`` (compiled) against the same rule on the ray tables in
+    """``FovRays.unseen`` and ``retry_sides`` (compiled) against the same rule on the ray tables in
     numpy, on random opacity from one pose and from many, and ``sector`` against ``in_sector``."""
     from alcon.sim.sensor import fov_rays, pad_opacity
 
@@ -251,15 +271,15 @@ def test_the_compiled_test_is_the_table_rule_and_the_sector_is_in_sector() -> No
         idx = rng.integers(0, len(rays.offsets), 64)
         base = rows * padded.shape[1] + cols
         want = _unseen_by_tables(rays, padded, idx, base)
-        assert np.array_equal(rays.blocked(padded, idx, rows, cols), want)
-        assert np.array_equal(rays.retry_sides(padded, idx, base, rays.centre.blocked(padded, idx, base)), want)
+        assert np.array_equal(rays.unseen(padded, idx, rows, cols), want)
+        assert np.array_equal(rays.retry_sides(padded, idx, base, rays.centre.obstructed(padded, idx, base)), want)
         every = np.arange(len(rays.offsets))
         one = np.full(len(every), base[0])
         want = _unseen_by_tables(rays, padded, every, one)
-        assert np.array_equal(rays.blocked(padded, every, int(rows[0]), int(cols[0])), want)
-        assert np.array_equal(rays.retry_sides(padded, every, int(base[0]), rays.centre.blocked(padded, every, int(base[0]))), want)
+        assert np.array_equal(rays.unseen(padded, every, int(rows[0]), int(cols[0])), want)
+        assert np.array_equal(rays.retry_sides(padded, every, int(base[0]), rays.centre.obstructed(padded, every, int(base[0]))), want)
         mixed += bool(want.any() and not want.all())
-        by_side += int((rays.centre.blocked(padded, every, int(base[0])) & ~want).sum())
+        by_side += int((rays.centre.obstructed(padded, every, int(base[0])) & ~want).sum())
     assert mixed >= 20 and by_side > 0
     for yaw in np.linspace(-2 * math.pi, 2 * math.pi, 721):
         assert np.array_equal(rays.sector(float(yaw)), np.flatnonzero(rays.in_sector(float(yaw))))

@@ -7,9 +7,11 @@ import math
 import numpy as np
 import pytest
 
+from alcon.sim.lidar import LidarConfig
+from alcon.sim.robot import RobotModel
 from alcon.sim.scene import Scene
-from alcon.sim.sensor import fov_rays, pad_opacity
-from alcon.sim.views import ViewRecord, bearing_rays, record_views
+from alcon.sim.sensor import FovConfig, FovSensor
+from alcon.sim.views import ViewRecord, record_views
 from alcon.world.grid import FREE, OCCUPIED, UNKNOWN, Grid
 from alcon.world.workspace import Workspace
 
@@ -22,7 +24,7 @@ def free_map(size: int = 81) -> np.ndarray:
 
 def one_view(cells: np.ndarray, cell: tuple[int, int], yaw: float = EAST) -> np.ndarray:
     out = np.full(cells.shape, np.inf)
-    record_views(cells, fov_rays(0.1), [(cell, yaw)], out)
+    record_views(cells, FovConfig(), 0.1, [(cell, yaw)], out)
     return out
 
 
@@ -115,20 +117,39 @@ def test_the_derivation_never_misses_a_cell_the_sensor_saw() -> None:
     assert np.isinf(record.view_distance_m[internal == UNKNOWN]).all()
 
 
-def test_bearing_runs_see_exactly_the_rays_of_the_sensor() -> None:
-    """The derivation's rays by bearing and :meth:`FovRays.visible` are one rule, opaque cells'
-    sides included, at every heading (the two runs across +-pi too)."""
+def test_a_view_is_what_the_camera_sees_on_the_known_map() -> None:
+    """On a fully known map a view records exactly the camera's cells (:meth:`FovSensor.sense` on
+    the map's obstacles, the robot's own cell cleared), each at its distance, at every heading
+    (across +-pi too), and one :class:`ViewRecord` update of many views is the views one by one."""
     rng = np.random.default_rng(3)
-    rays = fov_rays(0.1)
-    opaque = rng.random((61, 71)) < 0.06
-    opaque[20, 10:60] = True  # a long wall, seen at grazing incidence
-    padded = pad_opacity(opaque, rays.pad)
-    bearing = bearing_rays(rays, padded.shape[1])
+    cells = np.where(rng.random((61, 71)) < 0.06, OCCUPIED, FREE).astype(np.uint8)
+    cells[20, 10:60] = OCCUPIED  # a long wall, seen at grazing incidence
+    cells[5, 60] = OCCUPIED  # a robot standing on a known obstacle
+    record = ViewRecord(cells.shape, 0.1)
+    expected = np.full(cells.shape, np.inf)
     for cell in [(30, 30), (22, 15), (5, 60)]:
-        padded[cell[0] + rays.pad, cell[1] + rays.pad] = False
+        clear = cells == OCCUPIED
+        clear[cell] = False
         for yaw in np.linspace(-math.pi, math.pi, 17):
-            want, _ = rays.visible(padded, cell, float(yaw))
-            assert np.array_equal(np.sort(bearing.visible(padded, cell, float(yaw))), np.sort(want)), (cell, yaw)
+            want = FovSensor(clear, 0.1).visible_cells(cell, float(yaw))
+            got = one_view(cells, cell, float(yaw))
+            assert np.array_equal(np.argwhere(np.isfinite(got)), np.unique(want, axis=0)), (cell, yaw)
+            d = np.hypot(want[:, 0] - cell[0], want[:, 1] - cell[1]) * 0.1
+            assert np.array_equal(got[want[:, 0], want[:, 1]], d)
+            record.add(cell, float(yaw))
+            np.minimum(expected, got, out=expected)
+    record.update(cells)
+    assert np.array_equal(record.view_distance_m, expected)
+
+
+def test_views_take_the_robots_camera_whatever_sensor_it_is() -> None:
+    record = ViewRecord((81, 81), 0.1, RobotModel(fov=LidarConfig(range_m=2.0)))
+    record.add((40, 40), EAST)
+    record.update(free_map())
+    seen = record.view_distance_m
+    assert seen[40, 30] == pytest.approx(1.0) and seen[60, 40] == pytest.approx(2.0)  # behind, and 90 degrees off
+    assert np.isinf(seen[40, 61]) and np.isinf(seen[61, 40])  # 2.1 m: beyond its range
+    assert seen[40, 40] == 0.0
 
 
 def test_a_known_wall_at_grazing_incidence_is_recorded_and_hides_what_lies_behind_it() -> None:

@@ -230,6 +230,20 @@ def test_map_without_rooms_gets_density_based_office_furniture() -> None:
     _assert_invariants(ws, out)
 
 
+def test_keep_clear_cells_get_no_object() -> None:
+    # The same hall; everything but a 5 m strip along its bottom (rows 5-54) is to be kept clear.
+    cells = _box_map((210, 310), [(5, 205, 5, 305)])
+    ws = Workspace("hand:hall", Grid.from_cells(cells))
+    keep = np.ones(cells.shape, bool)
+    keep[5:55] = False
+    out = furnish(ws, np.random.default_rng(3), keep_clear=keep)
+    assert len(out.objects) >= 3
+    for obj in out.objects:
+        cells_of = out.object_cells(obj)
+        assert not keep[cells_of[:, 0], cells_of[:, 1]].any()
+    _assert_invariants(ws, out)
+
+
 def test_large_building_is_fast_and_connected() -> None:
     # 270 m x 90 m (2,700 x 900 cells): 15 x 5 rooms of type "unknown" on a central corridor.
     rows, cols = 900, 2700

@@ -78,6 +78,12 @@ class EpisodeRow:
     """Subgoal decisions taken."""
     decision_ms_median: float
     """Median wall-clock time of a decision (ms); the one field that is not a function of the seed."""
+    prior_model: str = "rigid"
+    """The drift model of the prior: ``rigid`` or ``mapped`` (SPEC §4.1)."""
+    travel_m: float | None = None
+    """L: the mapped prior's earlier route from the PVP to the start (m); None for ``rigid``."""
+    pvp_error_m: float = 0.0
+    """|predicted − true PVP| of the first candidate (m)."""
 
 
 def _sql_type(hint: Any) -> str:

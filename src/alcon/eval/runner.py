@@ -143,4 +143,7 @@ def episode_row(
         dtg_m=dtg_m,
         decisions=sim.decisions,
         decision_ms_median=statistics.median(times_ms) if times_ms else 0.0,
+        prior_model=spec.prior_model,
+        travel_m=None if spec.traversal is None else spec.traversal.travel_m,
+        pvp_error_m=spec.pvp_error_m,
     )

@@ -7,12 +7,14 @@ An episode is fully determined by its :class:`EpisodeSpec`, which is sampled fro
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 from functools import partial
+from typing import Literal
 
 import numpy as np
 
 from alcon.errors import AlconError
+from alcon.sim.mapped_prior import MappedPriorConfig, Traversal, draw_traversal, mapped_grid
 from alcon.sim.prior import Drift, Prior
 from alcon.sim.scene import Scene
 
@@ -22,6 +24,13 @@ episode itself is drawn from ``default_rng([seed, episode])``."""
 PLANNER_STREAM: int = 2
 """Third key of an episode's planner stream. A new random draw of an episode gets a key of its own,
 so that existing episodes keep their rows."""
+PRIOR_STREAM: int = 3
+"""Third key of the stream of a mapped prior's earlier route and odometry noise (SPEC §4.1)."""
+
+PriorModel = Literal["rigid", "mapped"]
+PRIOR_MODELS: tuple[PriorModel, ...] = ("rigid", "mapped")
+"""The drift models (SPEC §4.12)."""
+
 
 @dataclass(frozen=True)
 class EpisodeConfig:
@@ -51,6 +60,13 @@ class EpisodeConfig:
     """Distance between observations along a path (habitat's forward step)."""
     scan_views: int = 9
     """Views of the 360 degree scan at the start."""
+    prior_model: PriorModel = "rigid"
+    """The drift model (SPEC §4.12): ``rigid``, the truth moved as one block with K ~ U[k_min, k_max]
+    (the paper table's protocol), or ``mapped``, the map a SLAM front-end built along a drifting
+    earlier route, with K from its covariance (SPEC §4.1; the K range then only sets K_max of the
+    ``linear`` w_ALC rule)."""
+    mapped: MappedPriorConfig = field(default_factory=MappedPriorConfig)
+    """The mapped model's route, odometry, lidar and log-odds (read only with ``prior_model="mapped"``)."""
 
     def __post_init__(self) -> None:
         for name in ("k_min_m", "k_max_m"):
@@ -63,6 +79,8 @@ class EpisodeConfig:
             raise AlconError(f"prior-failure-rate must be in [0, 1], got {self.prior_failure_rate}")
         if self.n_targets < 1:
             raise AlconError(f"targets must be >= 1, got {self.n_targets}")
+        if self.prior_model not in PRIOR_MODELS:
+            raise AlconError(f"prior must be one of {', '.join(PRIOR_MODELS)}, got {self.prior_model!r}")
 
     @property
     def budget(self) -> dict[str, float]:
@@ -115,6 +133,18 @@ class EpisodeSpec:
     """Candidate PVPs."""
     shortest_m: float
     """l: geodesic distance on the true map from its cell holding ``start_xy`` to the nearest success region."""
+    traversal: Traversal | None = None
+    """The mapped prior's earlier traversal (SPEC §4.1); None for the rigid model."""
+
+    @property
+    def prior_model(self) -> PriorModel:
+        return "rigid" if self.traversal is None else "mapped"
+
+    @property
+    def pvp_error_m(self) -> float:
+        """|predicted − true PVP| of the first candidate (m)."""
+        t0 = self.targets[0]
+        return math.hypot(t0.pred_xy[0] - t0.pvp_xy[0], t0.pred_xy[1] - t0.pvp_xy[1])
 
     @property
     def object_ids(self) -> list[int]:
@@ -130,9 +160,13 @@ class EpisodeSpec:
         return np.random.default_rng([self.seed, self.episode, PLANNER_STREAM])
 
     def prior(self, scene: Scene) -> Prior:
+        """What the planner is told of the prior map, on ``scene`` (the scene the spec was sampled on)."""
+        predictions, k_m = tuple(t.pred_xy for t in self.targets), tuple(t.k_m for t in self.targets)
+        if self.traversal is not None:
+            return Prior(partial(mapped_grid, self.traversal, scene.opaque, scene.grid.frame), predictions, k_m)
         t0 = self.targets[0]
         drift = Drift(t0.pvp_xy, (t0.pred_xy[0] - t0.pvp_xy[0], t0.pred_xy[1] - t0.pvp_xy[1]), t0.rotation_rad)
-        return Prior(partial(drift.moved_grid, scene.grid), tuple(t.pred_xy for t in self.targets), tuple(t.k_m for t in self.targets))
+        return Prior(partial(drift.moved_grid, scene.grid), predictions, k_m)
 
 
 def _uniform_in_disk(rng: np.random.Generator, r_min: float, r_max: float) -> np.ndarray:
@@ -187,10 +221,10 @@ def sample_episode(
                 break
     if len(object_ids) < config.n_targets:
         return None
-    field = scene.goal_field(object_ids)
+    goals = scene.goal_field(object_ids)
     plan_cells = np.argwhere(scene.traversable)
     truth_cells = scene.truth_cell(plan_cells)
-    d = field.at(truth_cells)
+    d = goals.at(truth_cells)
     starts = plan_cells[(d >= config.min_start_distance_m) & (d <= config.max_start_distance_m)]
     if len(starts) == 0:
         return None
@@ -215,7 +249,24 @@ def sample_episode(
             )
         )
     start_xy = frame.cell_to_world(start)
-    return EpisodeSpec(
+    spec = EpisodeSpec(
         episode, seed, ws.name, (int(start[0]), int(start[1])), (float(start_xy[0]), float(start_xy[1])),
-        float(rng.uniform(-math.pi, math.pi)), tuple(targets), float(field.at(scene.truth_cell(start))),
+        float(rng.uniform(-math.pi, math.pi)), tuple(targets), float(goals.at(scene.truth_cell(start))),
     )
+    return spec if config.prior_model == "rigid" else _mapped(scene, spec, config)
+
+
+def _mapped(scene: Scene, spec: EpisodeSpec, config: EpisodeConfig) -> EpisodeSpec:
+    """``spec`` with a mapped prior: the rigid draws stay as they were (so both models run the same
+    targets and starts), and the traversal, drawn from the episode's prior stream, tells each
+    candidate's prediction and K; a catastrophic failure keeps its failed prediction (SPEC §4.7)."""
+    rng = np.random.default_rng([spec.seed, spec.episode, PRIOR_STREAM])
+    traversal = draw_traversal(
+        scene.graph, scene.grid.frame, np.array([t.pvp_cell for t in spec.targets]), np.array([t.target_xy for t in spec.targets]),
+        np.array(spec.start_cell), config.mapped, rng,
+    )
+    targets = tuple(
+        replace(t, k_m=k, rotation_rad=0.0, pred_xy=t.pred_xy if t.prior_failed else pred)
+        for t, k, pred in zip(spec.targets, traversal.k_m, traversal.predictions_xy, strict=True)
+    )
+    return replace(spec, targets=targets, traversal=traversal)

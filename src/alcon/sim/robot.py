@@ -13,6 +13,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.special import ndtri
 
 from alcon.sim.detection import DetectionConfig
+from alcon.sim.sensing import SensorModel
 from alcon.sim.sensor import FovConfig
 from alcon.world.traversability import ROBOT_RADIUS_M
 
@@ -25,8 +26,9 @@ midpoint quantiles, not Gauss-Hermite nodes, because the range cap puts a kink i
 class RobotModel:
     """The robot's body and sensing (SPEC §2, §3)."""
 
-    fov: FovConfig = FovConfig()
-    """The field of view: range and opening angle (paper). Its range also caps the detection range."""
+    fov: SensorModel = FovConfig()
+    """The camera: a sensor model, its range and opening angle (the paper's field of view by
+    default). Its range also caps the detection range."""
     recognition_radius_m: float = 1.6
     """The target instance is recognised when visible within this distance: the success radius (paper)."""
     radius_m: float = ROBOT_RADIUS_M

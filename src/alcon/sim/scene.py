@@ -20,7 +20,6 @@ from __future__ import annotations
 from collections import OrderedDict
 from collections.abc import Callable, Hashable, Iterator
 from dataclasses import replace
-from functools import cached_property
 from typing import Any, Generic, TypeVar
 
 import numpy as np
@@ -28,7 +27,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.spatial import cKDTree
 
 from alcon.sim.robot import RobotModel
-from alcon.sim.sensor import FovSensor
+from alcon.sim.sensing import Sensor
 from alcon.world.geodesic import GeodesicField, GridGraph
 from alcon.world.grid import FREE, Grid
 from alcon.world.resample import PLANNING_RESOLUTION_M, resample_grid, sample_nearest, source_ranges
@@ -139,7 +138,7 @@ def _narrow_ids(ids: NDArray[np.int32]) -> NDArray[np.signedinteger[Any]]:
     return ids.astype(np.int16) if int(ids.max(initial=-1)) <= np.iinfo(np.int16).max else ids
 
 
-class _Parts:
+class MemoryParts:
     """Bytes by part, each array counted once however many parts share it (or views of it)."""
 
     def __init__(self) -> None:
@@ -157,15 +156,14 @@ class _Parts:
                 total += owner.nbytes
         self.parts[part] = self.parts.get(part, 0) + total
 
-    def add_grid(self, prefix: str, ws: Workspace, traversable: NDArray[np.bool_], sensor: FovSensor,
+    def add_grid(self, prefix: str, ws: Workspace, traversable: NDArray[np.bool_], sensor: Sensor,
                  object_id: NDArray[Any], graph: GridGraph | None) -> None:
-        """One grid's parts: the workspace's cells and room ids, the mask, the sensor's opacity
-        (padded by its rays' reach on each side, 1 byte a cell), the object ids, and what a built
+        """One grid's parts: the workspace's cells and room ids, the mask, the sensor's own bytes
+        (:attr:`Sensor.nbytes <alcon.sim.sensing.Sensor.nbytes>`), the object ids, and what a built
         graph holds beyond the mask."""
         self.add(prefix + "workspace", ws.grid.cells, ws.room_ids)
         self.add(prefix + "traversable", traversable)
-        rows, cols, pad = *ws.grid.shape, sensor.rays.pad
-        self.add(prefix + "sensor", extra=(rows + 2 * pad) * (cols + 2 * pad))
+        self.add(prefix + "sensor", extra=sensor.nbytes)
         self.add(prefix + "object_id", object_id)
         if graph is not None:
             self.add(prefix + "graph", *(v for v in vars(graph).values() if isinstance(v, np.ndarray)))
@@ -180,37 +178,43 @@ class GroundTruth:
         self.robot = robot
         self.traversable: NDArray[np.bool_] = main_component(traversable_mask(workspace.grid, robot.radius_m))
         """Robot-centre cells of the main 8-connected component (SPEC §2)."""
-        self.sensor = FovSensor(self.opaque, workspace.grid.resolution_m, robot.fov)
+        self.sensor: Sensor = robot.fov.on_grid(self.opaque, workspace.grid.frame)
+        """The robot's camera on the true map (the robot model's sensor model)."""
         self.object_id: NDArray[np.signedinteger[Any]] = _narrow_ids(workspace.object_id_map())
         """Per-cell object id, -1 for none (int16 while the ids fit)."""
         self._regions: dict[int, NDArray[np.int64]] = {}
         self._goal_fields: ByteLru[tuple[int, ...], GeodesicField] = ByteLru(GOAL_FIELD_CACHE_BYTES, array_bytes)
         self._object_cells: dict[int, NDArray[np.int64]] = {}
+        self._graph: GridGraph | None = None
 
     @property
     def opaque(self) -> NDArray[np.bool_]:
-        """Cells that block sight: made when asked for, not held (the sensor holds its padded copy)."""
+        """Cells that block sight: made when asked for, not held (the sensor holds its own copy)."""
         opaque: NDArray[np.bool_] = self.grid.cells != FREE
         return opaque
 
-    @cached_property
+    @property
     def graph(self) -> GridGraph:
-        return GridGraph.build(self.traversable, self.grid.resolution_m)
+        """The traversable cells' graph, built when first asked for."""
+        if self._graph is None:
+            self._graph = GridGraph.build(self.traversable, self.grid.resolution_m)
+        return self._graph
 
-    def memory(self) -> dict[str, int]:
+    def graph_if_built(self) -> GridGraph | None:
+        """:attr:`graph` if it has been asked for, else None (building nothing)."""
+        return self._graph
+
+    def memory(self, parts: MemoryParts | None = None, prefix: str = "") -> dict[str, int]:
         """Bytes held, by part: the workspace's grid and room ids (shared with
-        :func:`~alcon.world.catalog.open_workspace`'s cache), the traversable mask, the sensor's
-        padded opacity, the object ids, object cells, success regions, goal fields, and what the
-        graph holds beyond the mask."""
-        return self._memory(_Parts()).parts
-
-    def _memory(self, parts: _Parts, prefix: str = "") -> _Parts:
-        graph = self.graph if "graph" in self.__dict__ else None
-        parts.add_grid(prefix, self.workspace, self.traversable, self.sensor, self.object_id, graph)
+        :func:`~alcon.world.catalog.open_workspace`'s cache), the traversable mask, the sensor, the
+        object ids, object cells, success regions, goal fields, and what the graph holds beyond the
+        mask. Counted into ``parts`` when given (its arrays count once), each name after ``prefix``."""
+        parts = MemoryParts() if parts is None else parts
+        parts.add_grid(prefix, self.workspace, self.traversable, self.sensor, self.object_id, self.graph_if_built())
         parts.add(prefix + "object_cells", *self._object_cells.values())
         parts.add(prefix + "success_regions", *self._regions.values())
         parts.add(prefix + "goal_fields", extra=self._goal_fields.nbytes)
-        return parts
+        return parts.parts
 
     def object_cells(self, object_id: int) -> NDArray[np.int64]:
         """``(n, 2)`` cells the object owns in :attr:`object_id` (cached)."""
@@ -323,32 +327,42 @@ class Scene:
         """Whether the planning grid is the true map itself (then every array below is the truth's)."""
         if self.same_grid:
             self.traversable: NDArray[np.bool_] = self.truth.traversable
-            self.sensor = self.truth.sensor
+            self.sensor: Sensor = self.truth.sensor
             self.object_id: NDArray[np.signedinteger[Any]] = self.truth.object_id
         else:
             self.traversable = main_component(traversable_mask(self.grid, robot.radius_m))
-            self.sensor = FovSensor(self.opaque, self.grid.resolution_m, robot.fov)
+            self.sensor = robot.fov.on_grid(self.opaque, self.grid.frame)
             self.object_id = _narrow_ids(self.workspace.object_id_map())
         """Robot-centre cells of the main 8-connected component of the planning grid (SPEC §2), the
-        sensor on it and the per-cell object id (-1 for none; int16 while the ids fit)."""
+        robot's camera on it and the per-cell object id (-1 for none; int16 while the ids fit)."""
+        self._graph: GridGraph | None = None
 
     @property
     def opaque(self) -> NDArray[np.bool_]:
         """The planning grid's cells that block sight: made when asked for, not held."""
         return self.truth.opaque if self.same_grid else self.grid.cells != FREE
 
-    @cached_property
+    @property
     def graph(self) -> GridGraph:
-        return self.truth.graph if self.same_grid else GridGraph.build(self.traversable, self.grid.resolution_m)
+        """The planning grid's traversable graph (the truth's on the same grid), built when first asked for."""
+        if self.same_grid:
+            return self.truth.graph
+        if self._graph is None:
+            self._graph = GridGraph.build(self.traversable, self.grid.resolution_m)
+        return self._graph
+
+    def graph_if_built(self) -> GridGraph | None:
+        """:attr:`graph` if it has been asked for, else None (building nothing)."""
+        return self.truth.graph_if_built() if self.same_grid else self._graph
 
     def memory(self) -> dict[str, int]:
         """Bytes held, by part (:meth:`GroundTruth.memory`); on another grid than the true map's,
         the planning grid's parts and the truth's, prefixed ``truth.``. Shared arrays count once."""
-        parts = _Parts()
-        if not self.same_grid:
-            graph = self.graph if "graph" in self.__dict__ else None
-            parts.add_grid("", self.workspace, self.traversable, self.sensor, self.object_id, graph)
-        return self.truth._memory(parts, "" if self.same_grid else "truth.").parts
+        if self.same_grid:
+            return self.truth.memory()
+        parts = MemoryParts()
+        parts.add_grid("", self.workspace, self.traversable, self.sensor, self.object_id, self.graph_if_built())
+        return self.truth.memory(parts, "truth.")
 
     @property
     def nbytes(self) -> int:

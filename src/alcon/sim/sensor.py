@@ -8,7 +8,9 @@ the middle of one of its sides that face the robot is: so walls and solid object
 a face flush with a wall at grazing incidence, but hide what lies behind them. The ray samples
 depend only on the cell offset, so they are computed once per cell size (:func:`fov_rays`) and
 reused for every pose and every grid: the simulator's sensor on the ground truth, and the robot's
-own account of what it has seen on its internal map (:mod:`alcon.sim.views`).
+own account of what it has seen on its internal map (:mod:`alcon.sim.views`). :class:`FovConfig`
+is the robot's camera as a :class:`~alcon.sim.sensing.SensorModel`; :class:`FovSensor`, the
+camera on one grid, is a :class:`~alcon.sim.sensing.Sensor`.
 """
 
 from __future__ import annotations
@@ -21,6 +23,9 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
+from alcon.sim.sensing import Sensor, Sighting
+from alcon.world.grid import GridFrame
+
 
 @dataclass(frozen=True)
 class FovConfig:
@@ -32,6 +37,10 @@ class FovConfig:
     """Sector opening angle (paper)."""
     samples_per_cell: int = 4
     """Line-of-sight samples per cell of ray length."""
+
+    def on_grid(self, opaque: NDArray[np.bool_], frame: GridFrame) -> FovSensor:
+        """The camera on the opacity ``opaque`` of a grid of ``frame``'s cell size."""
+        return FovSensor(opaque, frame.resolution_m, self)
 
 
 RAY_CHUNK: int = 2048
@@ -113,16 +122,17 @@ class RayTable:
             slip_counts=np.concatenate(slip_counts).astype(np.int64),
         )
 
-    def blocked(self, padded: NDArray[np.bool_], idx: NDArray[np.int64], base: int | NDArray[np.int64]) -> NDArray[np.bool_]:
+    def obstructed(self, padded: NDArray[np.bool_], idx: NDArray[np.int64], base: int | NDArray[np.int64]) -> NDArray[np.bool_]:
         """Whether each ray ``idx[k]`` meets an opaque cell of ``padded`` before its end cell, from
-        the padded cell(s) at ``base`` in ``padded.ravel()`` (one, or one per ray)."""
+        the padded cell(s) at ``base`` in ``padded.ravel()`` (one, or one per ray): one ray's test,
+        not yet the sensor's rule (:meth:`FovRays.unseen`)."""
         samples, sides_a, sides_b = _flat_table(self, padded.shape[1], padded.size >= 2**31)
         flat = padded.ravel()
         at = int(base) if np.ndim(base) == 0 else np.asarray(base).astype(samples.dtype)[:, None]
         through = flat[samples[idx] + at].any(axis=1)
         between = (flat[sides_a[idx] + at] & flat[sides_b[idx] + at]).any(axis=1)
-        blocked: NDArray[np.bool_] = np.logical_or(through, between)
-        return blocked
+        obstructed: NDArray[np.bool_] = np.logical_or(through, between)
+        return obstructed
 
 
 def _flat(cells: NDArray[np.integer], width: int, wide: bool) -> NDArray[np.signedinteger]:
@@ -174,6 +184,7 @@ class FovRays:
         """``(2n, 2)`` the cell across each of those sides: the ray's last cell, so it must be clear."""
         self.by_bearing: NDArray[np.int64] = np.argsort(self.angles, kind="stable")
         """Ray indices in order of bearing."""
+        self._sorted_angles = self.angles[self.by_bearing]
         self.reach = reach
         self._offset_index = np.full((2 * reach + 1, 2 * reach + 1), -1, dtype=np.int64)
         self._offset_index[self.offsets[:, 0] + reach, self.offsets[:, 1] + reach] = np.arange(len(self.offsets))
@@ -204,41 +215,45 @@ class FovRays:
             spans.append((centre - half + 2 * math.pi, math.pi))
         if centre + half > math.pi:
             spans.append((-math.pi, centre + half - 2 * math.pi))
-        angles = self.angles[self.by_bearing]
+        angles = self._sorted_angles
         near = np.concatenate([self.by_bearing[np.searchsorted(angles, a) : np.searchsorted(angles, b, side="right")] for a, b in spans])
-        near = np.unique(near)
+        near = np.sort(near)  # np.unique, without its hashing (tens of microseconds on a few hundred rays)
+        first = np.ones(len(near), dtype=bool)
+        first[1:] = near[1:] != near[:-1]
+        near = near[first]
         out: NDArray[np.int64] = near[self.in_sector(yaw_rad, near)]
         return out
 
-    def blocked(self, padded: NDArray[np.bool_], idx: NDArray[np.int64],
-                r0: int | NDArray[np.int64], c0: int | NDArray[np.int64]) -> NDArray[np.bool_]:
+    def unseen(self, padded: NDArray[np.bool_], idx: NDArray[np.int64],
+               r0: int | NDArray[np.int64], c0: int | NDArray[np.int64]) -> NDArray[np.bool_]:
         """Whether the cells of offsets ``idx`` from padded cell(s) ``(r0, c0)`` go unseen on the
-        opacity ``padded``: the ray to the centre is blocked, and for an opaque cell the rays to its
-        sides facing the robot are too (the module's rule, SPEC §3)."""
+        opacity ``padded``: the ray to the centre is obstructed, and for an opaque cell the rays to
+        its sides facing the robot are too (the module's rule, SPEC §3)."""
         idx = np.asarray(idx, dtype=np.int64)
-        base = np.broadcast_to(np.asarray(r0, dtype=np.int64) * padded.shape[1] + np.asarray(c0, dtype=np.int64), idx.shape)
+        at = np.asarray(r0, dtype=np.int64) * padded.shape[1] + np.asarray(c0, dtype=np.int64)
+        base = np.full(idx.shape, int(at)) if at.ndim == 0 else np.ascontiguousarray(np.broadcast_to(at, idx.shape))
         width, wide = padded.shape[1], padded.size >= 2**31
         c_samples, c_sides_a, c_sides_b = _flat_table(self.centre, width, wide)
         s_samples, s_sides_a, s_sides_b = _flat_table(self.sides, width, wide)
         ends, across = _flat_ends(self, width, wide)
         out: NDArray[np.bool_] = _unseen(
-            padded.ravel(), idx, np.ascontiguousarray(base), ends, across,
+            padded.ravel(), idx, base, ends, across,
             c_samples, c_sides_a, c_sides_b, self.centre.sample_counts, self.centre.slip_counts,
             s_samples, s_sides_a, s_sides_b, self.sides.sample_counts, self.sides.slip_counts,
         )
         return out
 
     def retry_sides(self, padded: NDArray[np.bool_], idx: NDArray[np.int64], base: int | NDArray[np.int64],
-                    centre_blocked: NDArray[np.bool_]) -> NDArray[np.bool_]:
-        """:meth:`blocked` from the centre rays' answer ``centre_blocked`` (``base`` as in
-        :meth:`RayTable.blocked`): only the opaque cells those miss are tried through their sides."""
+                    centre_obstructed: NDArray[np.bool_]) -> NDArray[np.bool_]:
+        """:meth:`unseen` from the centre rays' answer ``centre_obstructed`` (:meth:`RayTable.obstructed`,
+        ``base`` as there): only the opaque cells those miss are tried through their sides."""
         idx = np.asarray(idx, dtype=np.int64)
         width, wide = padded.shape[1], padded.size >= 2**31
         s_samples, s_sides_a, s_sides_b = _flat_table(self.sides, width, wide)
         ends, across = _flat_ends(self, width, wide)
         out: NDArray[np.bool_] = _retry_sides(
             padded.ravel(), idx, np.ascontiguousarray(np.broadcast_to(np.asarray(base, dtype=np.int64), idx.shape)),
-            np.array(centre_blocked, dtype=np.bool_), ends, across,
+            np.array(centre_obstructed, dtype=np.bool_), ends, across,
             s_samples, s_sides_a, s_sides_b, self.sides.sample_counts, self.sides.slip_counts,
         )
         return out
@@ -248,7 +263,7 @@ class FovRays:
         (unpadded; the padding itself is never seen)."""
         in_sector = self.sector(yaw_rad)
         r0, c0 = int(cell[0]) + self.pad, int(cell[1]) + self.pad
-        seen_idx = in_sector[~self.blocked(padded, in_sector, r0, c0)]
+        seen_idx = in_sector[~self.unseen(padded, in_sector, r0, c0)]
         seen = self.offsets[seen_idx] + (r0, c0)
         rows, cols = padded.shape
         p = self.pad
@@ -258,11 +273,11 @@ class FovRays:
 
 
 @njit(cache=True, nogil=True)
-def _ray_blocked(
+def _ray_obstructed(
     flat: NDArray[np.bool_], ray: int, base: int, samples: NDArray[np.signedinteger], sides_a: NDArray[np.signedinteger],
     sides_b: NDArray[np.signedinteger], sample_counts: NDArray[np.int64], slip_counts: NDArray[np.int64],
 ) -> bool:  # pragma: no cover - compiled
-    """:meth:`RayTable.blocked` for one ray, stopping at the first opaque cell."""
+    """:meth:`RayTable.obstructed` for one ray, stopping at the first opaque cell."""
     for j in range(sample_counts[ray]):
         if flat[samples[ray, j] + base]:
             return True
@@ -282,26 +297,26 @@ def _seen_by_a_side(
     robot (rays ``ray`` and ``n + ray`` of the side table), the cell across that side being clear."""
     n = across.shape[0] // 2
     for side in (ray, ray + n):
-        if not flat[across[side] + base] and not _ray_blocked(flat, side, base, s_samples, s_sides_a, s_sides_b, s_counts, s_slips):
+        if not flat[across[side] + base] and not _ray_obstructed(flat, side, base, s_samples, s_sides_a, s_sides_b, s_counts, s_slips):
             return True
     return False
 
 
 @njit(cache=True, nogil=True)
 def _retry_sides(
-    flat: NDArray[np.bool_], idx: NDArray[np.int64], base: NDArray[np.int64], centre_blocked: NDArray[np.bool_],
+    flat: NDArray[np.bool_], idx: NDArray[np.int64], base: NDArray[np.int64], centre_obstructed: NDArray[np.bool_],
     ends: NDArray[np.signedinteger], across: NDArray[np.signedinteger],
     s_samples: NDArray[np.signedinteger], s_sides_a: NDArray[np.signedinteger], s_sides_b: NDArray[np.signedinteger],
     s_counts: NDArray[np.int64], s_slips: NDArray[np.int64],
 ) -> NDArray[np.bool_]:  # pragma: no cover - compiled
-    """:meth:`FovRays.retry_sides`, compiled (``centre_blocked`` is updated and returned)."""
+    """:meth:`FovRays.retry_sides`, compiled (``centre_obstructed`` is updated and returned)."""
     for k in range(idx.shape[0]):
         i, b = idx[k], base[k]
-        if not (centre_blocked[k] and flat[ends[i] + b]):
+        if not (centre_obstructed[k] and flat[ends[i] + b]):
             continue
         if _seen_by_a_side(flat, i, b, across, s_samples, s_sides_a, s_sides_b, s_counts, s_slips):
-            centre_blocked[k] = False
-    return centre_blocked
+            centre_obstructed[k] = False
+    return centre_obstructed
 
 
 @njit(cache=True, nogil=True)
@@ -313,11 +328,11 @@ def _unseen(
     s_samples: NDArray[np.signedinteger], s_sides_a: NDArray[np.signedinteger], s_sides_b: NDArray[np.signedinteger],
     s_counts: NDArray[np.int64], s_slips: NDArray[np.int64],
 ) -> NDArray[np.bool_]:  # pragma: no cover - compiled
-    """:meth:`FovRays.blocked`, compiled: per ray, its centre ray, then :func:`_retry_sides`."""
-    blocked = np.zeros(idx.shape[0], np.bool_)
+    """:meth:`FovRays.unseen`, compiled: per ray, its centre ray, then :func:`_retry_sides`."""
+    obstructed = np.zeros(idx.shape[0], np.bool_)
     for k in range(idx.shape[0]):
-        blocked[k] = _ray_blocked(flat, idx[k], base[k], c_samples, c_sides_a, c_sides_b, c_counts, c_slips)
-    return _retry_sides(flat, idx, base, blocked, ends, across, s_samples, s_sides_a, s_sides_b, s_counts, s_slips)
+        obstructed[k] = _ray_obstructed(flat, idx[k], base[k], c_samples, c_sides_a, c_sides_b, c_counts, c_slips)
+    return _retry_sides(flat, idx, base, obstructed, ends, across, s_samples, s_sides_a, s_sides_b, s_counts, s_slips)
 
 
 @lru_cache(maxsize=8)
@@ -338,7 +353,7 @@ def pad_opacity(opaque: NDArray[np.bool_], pad: int) -> NDArray[np.bool_]:
     return padded
 
 
-class FovSensor:
+class FovSensor(Sensor):
     """Line-of-sight sector visibility on a fixed opacity grid."""
 
     def __init__(self, opaque: NDArray[np.bool_], resolution_m: float, config: FovConfig = FovConfig()):
@@ -348,6 +363,19 @@ class FovSensor:
         # Pad by the range so ray lookups never leave the array; outside the map is opaque.
         self._opaque = pad_opacity(opaque, self.rays.pad)
 
+    @property
+    def range_m(self) -> float:
+        return self.config.range_m
+
+    @property
+    def fov_deg(self) -> float:
+        return self.config.fov_deg
+
+    @property
+    def nbytes(self) -> int:
+        """The padded opacity: one byte a cell, :attr:`FovRays.pad` cells of border on each side."""
+        return int(self._opaque.nbytes)
+
     def line_of_sight(self, from_cells: NDArray[np.int64], to_cells: NDArray[np.int64]) -> NDArray[np.bool_]:
         """Whether each ``to`` cell is seen from its ``from`` cell, ignoring heading (same rays as the FOV)."""
         d = np.asarray(to_cells, dtype=np.int64) - np.asarray(from_cells, dtype=np.int64)
@@ -356,13 +384,18 @@ class FovSensor:
         out = np.zeros(len(d), dtype=bool)
         if ok.any():
             base = np.asarray(from_cells, dtype=np.int64)[ok] + self.rays.pad
-            out[ok] = ~self.rays.blocked(self._opaque, idx[ok], base[:, 0], base[:, 1])
+            out[ok] = ~self.rays.unseen(self._opaque, idx[ok], base[:, 0], base[:, 1])
         return out
 
-    def visible_cells(self, cell: tuple[int, int], yaw_rad: float) -> NDArray[np.int64]:
-        """``(n, 2)`` cells seen from the centre of ``cell`` facing ``yaw_rad`` (robot cell included)."""
+    def sense(self, cell: tuple[int, int], yaw_rad: float) -> Sighting:
+        """The cells seen from the centre of ``cell`` facing ``yaw_rad``, the robot's own first;
+        an opaque cell seen is one that stopped a ray."""
         _, seen = self.rays.visible(self._opaque, cell, yaw_rad)
-        return np.concatenate([np.array([[int(cell[0]), int(cell[1])]]), seen]).astype(np.int64)
+        cells = np.concatenate([np.array([[int(cell[0]), int(cell[1])]]), seen]).astype(np.int64)
+        p = self.rays.pad
+        hit = self._opaque[cells[:, 0] + p, cells[:, 1] + p]
+        hit[0] = False
+        return Sighting(cells, hit)
 
     def sees_any(self, cell: tuple[int, int], yaw_rad: float, cells: NDArray[np.int64]) -> bool:
         """Whether any of ``cells`` is among :meth:`visible_cells` of ``(cell, yaw_rad)``, tested on
@@ -380,4 +413,4 @@ class FovSensor:
         if not len(idx):
             return False
         r0, c0 = int(cell[0]) + p, int(cell[1]) + p
-        return bool((~self.rays.blocked(self._opaque, idx, r0, c0)).any())
+        return bool((~self.rays.unseen(self._opaque, idx, r0, c0)).any())

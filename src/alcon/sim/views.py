@@ -7,10 +7,10 @@ record from those alone, with this one :class:`ViewRecord`, and agree by constru
 
 * **visited cells**: the cell of every view pose, in first-visit order;
 * **view distances**: for each cell, the shortest distance from which a view has seen it. A
-  view "has seen" a cell when the camera model (:class:`~alcon.sim.robot.RobotModel`'s field of
-  view, the rays of :class:`~alcon.sim.sensor.FovRays`) reaches it on the internal map and the map
-  knows it. On the internal map only known obstacles block a ray (:data:`UNKNOWN_BLOCKS`); the
-  robot's own cell never does.
+  view "has seen" a cell when the camera model (:class:`~alcon.sim.robot.RobotModel`'s sensor
+  model, any :class:`~alcon.sim.sensing.SensorModel`, built on the internal map) sees it there and
+  the map knows it. On the internal map only known obstacles block a ray (:data:`UNKNOWN_BLOCKS`);
+  the robot's own cell never does.
 
 [ours] Views are derived lazily (:class:`PendingViews`): when a planner reads the view distances,
 the views taken since they were last read are derived against the internal map of that moment, so
@@ -25,14 +25,13 @@ obstacle the map has not mapped yet stood in the way counts as seen. On the firs
 from __future__ import annotations
 
 import math
-from functools import lru_cache
 
 import numpy as np
 from numpy.typing import NDArray
 
 from alcon.sim.robot import RobotModel
-from alcon.sim.sensor import FovRays, fov_rays, pad_opacity
-from alcon.world.grid import FREE, OCCUPIED, UNKNOWN
+from alcon.sim.sensing import SensorModel
+from alcon.world.grid import FREE, OCCUPIED, UNKNOWN, GridFrame
 
 UNKNOWN_BLOCKS: bool = False
 """Whether unknown cells of the internal map block the derived rays [ours]: no. Every cell the sensor
@@ -52,116 +51,42 @@ def opacity(cells: NDArray[np.uint8]) -> NDArray[np.bool_]:
     return opaque
 
 
-class BearingRays:
-    """The camera's rays (:class:`~alcon.sim.sensor.FovRays`) sorted by bearing, the crossed cells
-    and diagonal slips of their centre rays stored back to back as flat offsets into a padded grid
-    of one width: the rays of a view are one or two runs of this order, and only the cells they
-    cross are read. Exactly the rays of :meth:`FovRays.visible <alcon.sim.sensor.FovRays.visible>`,
-    faster."""
-
-    def __init__(self, rays: FovRays, width: int):
-        self.rays = rays
-        self.width = width
-        order = np.argsort(rays.angles, kind="stable")
-        self.order = order
-        self.angles = rays.angles[order]
-
-        def runs(table: NDArray[np.int16], counts: NDArray[np.int64], extra: int) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
-            # Each ray's own entries, then ``extra`` entries of the robot's own cell (offset 0, never
-            # opaque here), so that no ray's run is empty.
-            flat = table[order, :, 0].astype(np.int64) * width + table[order, :, 1]
-            n = counts[order] + extra
-            keep = np.arange(flat.shape[1] + extra)[None, :] < n[:, None]
-            padded = np.concatenate([flat, np.zeros((len(order), extra), np.int64)], axis=1)
-            starts = np.zeros(len(order) + 1, dtype=np.int64)
-            np.cumsum(n, out=starts[1:])
-            return padded[keep], starts
-
-        centre = rays.centre
-        self.samples, self.sample_starts = runs(centre.samples, centre.sample_counts, 0)
-        self.sides_a, self.side_starts = runs(centre.sides_a, centre.slip_counts, 1)
-        self.sides_b, _ = runs(centre.sides_b, centre.slip_counts, 1)
-
-    def _run(self, padded: NDArray[np.bool_], base: int, lo: int, hi: int) -> NDArray[np.bool_]:
-        """Whether each ray ``lo .. hi - 1`` (in bearing order) is blocked from the padded cell at
-        ``base`` of ``padded.ravel()``: its centre ray here, the opaque cells that one misses by
-        :meth:`FovRays.retry_sides <alcon.sim.sensor.FovRays.retry_sides>`."""
-        flat = padded.ravel()
-        s0, s1 = self.sample_starts[lo], self.sample_starts[hi]
-        through = np.logical_or.reduceat(flat[self.samples[s0:s1] + base], self.sample_starts[lo:hi] - s0)
-        t0, t1 = self.side_starts[lo], self.side_starts[hi]
-        slips = flat[self.sides_a[t0:t1] + base] & flat[self.sides_b[t0:t1] + base]
-        between = np.logical_or.reduceat(slips, self.side_starts[lo:hi] - t0)
-        return self.rays.retry_sides(padded, self.order[lo:hi], base, through | between)
-
-    def visible(self, padded: NDArray[np.bool_], cell: tuple[int, int], yaw_rad: float) -> NDArray[np.int64]:
-        """The rays (indices of :class:`FovRays`) seen from ``cell`` facing ``yaw_rad`` on ``padded``
-        (``width`` wide), landing inside the map."""
-        rays = self.rays
-        half = math.radians(rays.config.fov_deg) / 2 + 1e-6  # a margin; the exact test follows
-        centre = (yaw_rad + math.pi) % (2 * math.pi) - math.pi
-        spans = [(max(centre - half, -math.pi), min(centre + half, math.pi))]
-        if centre - half < -math.pi:
-            spans.append((centre - half + 2 * math.pi, math.pi))
-        if centre + half > math.pi:
-            spans.append((-math.pi, centre + half - 2 * math.pi))
-        p = rays.pad
-        base = (int(cell[0]) + p) * self.width + int(cell[1]) + p
-        found = []
-        for a, b in spans:
-            lo, hi = int(np.searchsorted(self.angles, a)), int(np.searchsorted(self.angles, b, side="right"))
-            if hi > lo:
-                found.append(self.order[lo:hi][~self._run(padded, base, lo, hi)])
-        if not found:
-            return np.zeros(0, dtype=np.int64)
-        idx = np.unique(np.concatenate(found))
-        idx = idx[rays.in_sector(yaw_rad, idx)]
-        seen = rays.offsets[idx] + (int(cell[0]), int(cell[1]))
-        rows, cols = padded.shape
-        inside = (seen[:, 0] >= 0) & (seen[:, 0] < rows - 2 * p) & (seen[:, 1] >= 0) & (seen[:, 1] < cols - 2 * p)
-        out: NDArray[np.int64] = idx[inside]
-        return out
-
-
 def record_views(
-    cells: NDArray[np.uint8], rays: FovRays, views: list[tuple[tuple[int, int], float]], view_distance_m: NDArray[np.float64]
+    cells: NDArray[np.uint8], camera: SensorModel, resolution_m: float, views: list[tuple[tuple[int, int], float]],
+    view_distance_m: NDArray[np.float64],
 ) -> None:
     """Lower ``view_distance_m`` (in place, same shape as ``cells``) by each view ``(cell, yaw_rad)``
-    on the internal map ``cells``."""
+    of ``camera`` on the internal map ``cells`` of ``resolution_m`` cells."""
     if not views:
         return
     # Only the block the rays can reach is read: the views' bounding box grown by the range,
     # its width rounded up to a multiple of VIEW_BLOCK_WIDTH so that few ray layouts are built.
+    reach = int(math.floor(camera.range_m / resolution_m + 1e-9))
     at = np.array([cell for cell, _ in views], dtype=np.int64)
     n_rows, n_cols = cells.shape
-    r0, r1 = max(int(at[:, 0].min()) - rays.reach - 1, 0), min(int(at[:, 0].max()) + rays.reach + 2, n_rows)
-    c0, c1 = max(int(at[:, 1].min()) - rays.reach - 1, 0), min(int(at[:, 1].max()) + rays.reach + 2, n_cols)
+    r0, r1 = max(int(at[:, 0].min()) - reach - 1, 0), min(int(at[:, 0].max()) + reach + 2, n_rows)
+    c0, c1 = max(int(at[:, 1].min()) - reach - 1, 0), min(int(at[:, 1].max()) + reach + 2, n_cols)
     width = min(n_cols, -(-(c1 - c0) // VIEW_BLOCK_WIDTH) * VIEW_BLOCK_WIDTH)
     c0 = min(c0, n_cols - width)
     block = cells[r0:r1, c0 : c0 + width]
     distance_m = view_distance_m[r0:r1, c0 : c0 + width]  # a view: written in place
-    padded = pad_opacity(opacity(block), rays.pad)
-    bearing = bearing_rays(rays, padded.shape[1])
+    opaque = opacity(block)
+    frame = GridFrame(block.shape, resolution_m)  # the block's own frame: views are in cells
+    sensor = camera.on_grid(opaque, frame)
     known = block != UNKNOWN
-    p = rays.pad
     for (r_full, c_full), yaw in views:
         r, c = r_full - r0, c_full - c0
-        was = bool(padded[r + p, c + p])
-        padded[r + p, c + p] = False  # the robot's own cell never blocks its view
-        idx = bearing.visible(padded, (r, c), yaw)
-        padded[r + p, c + p] = was
-        rows, cols = rays.offsets[idx, 0] + r, rays.offsets[idx, 1] + c
+        on = sensor
+        if opaque[r, c]:
+            # The robot's own cell never blocks its view: this view alone senses without it.
+            clear = opaque.copy()
+            clear[r, c] = False
+            on = camera.on_grid(clear, frame)
+        seen = on.sense((r, c), yaw).cells
+        rows, cols = seen[:, 0], seen[:, 1]
         keep = known[rows, cols]
         rows, cols = rows[keep], cols[keep]
-        distance_m[rows, cols] = np.minimum(distance_m[rows, cols], rays.distance_m[idx[keep]])
-        if known[r, c]:
-            distance_m[r, c] = 0.0
-
-
-@lru_cache(maxsize=16)
-def bearing_rays(rays: FovRays, width: int) -> BearingRays:
-    """:class:`BearingRays` of ``rays`` for grids ``width`` cells wide (padded), built once."""
-    return BearingRays(rays, width)
+        distance_m[rows, cols] = np.minimum(distance_m[rows, cols], np.hypot(rows - r, cols - c) * resolution_m)
 
 
 class PendingViews:
@@ -183,8 +108,10 @@ class ViewRecord:
     """The robot's record of its views on one grid: pending views, visited cells, view distances."""
 
     def __init__(self, shape: tuple[int, int], resolution_m: float, robot: RobotModel = RobotModel()):
-        self.rays = fov_rays(float(resolution_m), robot.fov)
-        """The camera model's rays at the grid's cell size."""
+        self.camera: SensorModel = robot.fov
+        """The robot's camera model, built on the internal map at each :meth:`update`."""
+        self.resolution_m = float(resolution_m)
+        """The grid's cell size."""
         self.view_distance_m = np.full(shape, np.inf)
         """Shortest distance (m) from which each cell has been seen; inf where never (a live array)."""
         self._visited: dict[tuple[int, int], None] = {}
@@ -207,7 +134,7 @@ class ViewRecord:
 
     def update(self, cells: NDArray[np.uint8]) -> None:
         """Derive the pending views on the internal map ``cells`` (:func:`record_views`)."""
-        record_views(cells, self.rays, self._pending, self.view_distance_m)
+        record_views(cells, self.camera, self.resolution_m, self._pending, self.view_distance_m)
         self._pending = []
 
     @property
@@ -217,9 +144,9 @@ class ViewRecord:
 
     def moved(self, shift: tuple[int, int], shape: tuple[int, int]) -> ViewRecord:
         """This record on a grid of ``shape`` whose cell ``(r, c)`` is this grid's ``(r - shift[0],
-        c - shift[1])`` (a grown grid): same rays, shifted cells and distances."""
+        c - shift[1])`` (a grown grid): same camera, shifted cells and distances."""
         out = ViewRecord.__new__(ViewRecord)
-        out.rays = self.rays
+        out.camera, out.resolution_m = self.camera, self.resolution_m
         out.view_distance_m = np.full(shape, np.inf)
         h, w = self.view_distance_m.shape
         dr, dc = shift

@@ -431,6 +431,7 @@ def furnish(
     region_size_m: float = DEFAULT_REGION_SIZE_M,
     max_tries: int = DEFAULT_MAX_TRIES,
     table: Sequence[ObjectType] | None = None,
+    keep_clear: NDArray[np.bool_] | None = None,
 ) -> Workspace:
     """A new workspace with everyday objects added by room type (the input is not changed).
 
@@ -443,8 +444,9 @@ def furnish(
 
     Every placement keeps the ground-truth traversable area one component and every room
     reachable (module docstring); a draw that finds no accepted spot in ``max_tries`` positions is
-    skipped. New objects get ids after the existing ones; solid ones become OCCUPIED in a copy of
-    the grid. ``meta`` gains ``{"furnished": True, "furnish_added": n}``.
+    skipped. ``keep_clear`` (grid-shaped, or None) marks cells no object may cover, such as the
+    route a log's robot drove. New objects get ids after the existing ones; solid ones become
+    OCCUPIED in a copy of the grid. ``meta`` gains ``{"furnished": True, "furnish_added": n}``.
     """
     lo, hi = (int(v) for v in objects_per_room)
     if lo < 0 or hi < lo:
@@ -460,6 +462,8 @@ def furnish(
         regions = np.asarray(ws.room_ids, dtype=np.int32)
     else:
         regions = _tile_regions(ws.grid.cells == FREE, max(1, int(round(region_size_m / res))))
+    if keep_clear is not None:
+        regions = np.where(keep_clear, 0, regions).astype(np.int32)
     placer = Placer(ws, regions)
     areas = placer.free_area_m2()
     for rid in range(1, placer.n_regions + 1):

@@ -20,6 +20,7 @@ from PIL import Image, UnidentifiedImageError
 from alcon.errors import AlconError
 from alcon.world.grid import GridFrame
 from alcon.world.map_io import read_ros_map, rosmap_to_grid
+from alcon.world.trajectory import read_trajectory
 from alcon.world.workspace import Room, Workspace, WorldObject
 
 SEMANTICS_FORMAT: str = "alcon.semantics/1"
@@ -40,6 +41,9 @@ class Semantics:
     """Objects in id order (ids 0..M-1)."""
     source: str
     """The file's free-text provenance."""
+    furnished: bool = False
+    """Whether the map is furnished already (``"furnished": true``, a log workspace's sidecar):
+    then it is not furnished again."""
 
 
 def semantics_path(path_to_yaml: str | Path) -> Path:
@@ -199,17 +203,23 @@ def load_semantics(path: str | Path, frame: GridFrame, map_name: str | None = No
     elif rooms:
         raise AlconError("'rooms' is not empty but 'room_image' is null", source=path)
     objects = _objects(doc, frame, len(rooms), path)
-    return Semantics(rooms=rooms, room_ids=room_ids, objects=objects, source=source)
+    furnished = doc.get("furnished", False)
+    if not isinstance(furnished, bool):
+        raise AlconError(f"'furnished' must be true or false, got {furnished!r}", source=path)
+    return Semantics(rooms=rooms, room_ids=room_ids, objects=objects, source=source, furnished=furnished)
 
 
 def load_workspace(path_to_yaml: str | Path) -> Workspace:
     """The :class:`Workspace` of a map YAML: its grid, plus rooms and objects when
-    ``NAME.semantics.json`` lies beside it (else none). ``name`` is ``str(path_to_yaml)``."""
+    ``NAME.semantics.json`` lies beside it (else none), and the trajectory when
+    ``NAME.trajectory.csv`` does (:mod:`alcon.world.trajectory`). ``name`` is ``str(path_to_yaml)``.
+    A sidecar marked furnished gives ``meta["furnished"] = True``."""
     path = Path(path_to_yaml)
     grid = rosmap_to_grid(read_ros_map(path), source=path)
+    trajectory = read_trajectory(path)
     sem_path = semantics_path(path)
     if not sem_path.exists():
-        return Workspace(name=str(path_to_yaml), grid=grid)
+        return Workspace(name=str(path_to_yaml), grid=grid, trajectory=trajectory)
     sem = load_semantics(sem_path, grid.frame, map_name=path.name)
     return Workspace(
         name=str(path_to_yaml),
@@ -218,6 +228,8 @@ def load_workspace(path_to_yaml: str | Path) -> Workspace:
         room_ids=sem.room_ids,
         objects=sem.objects,
         source=sem.source,
+        meta={"furnished": True} if sem.furnished else {},
+        trajectory=trajectory,
     )
 
 

@@ -1,0 +1,156 @@
+"""Mapped priors: the map a SLAM front-end builds along a drifting earlier route (SPEC §4.1).
+
+The earlier traversal (:mod:`alcon.sim.route`) passes every candidate's PVP, the first drawn last,
+travels L metres and ends at the episode's start. Its odometry estimate (:mod:`alcon.sim.odometry`)
+is anchored at the true start pose. A 360° lidar (:mod:`alcon.sim.lidar`) is cast on the
+prior-time world at the *true* poses, and its scans are integrated as log-odds occupancy
+(:mod:`alcon.world.scan_map`) at the *estimated* poses: the prior is exact where the robot stands
+and increasingly bent, stretched and doubled farther back along the route.
+
+The planner is told each candidate's estimated PVP pose and K = √(5.991·λ_max(Σ)) of the
+propagated relative-pose covariance from that PVP to the start. K is an honest 95% radius, not a
+bound.
+
+Every draw comes from the episode's own prior stream (:meth:`~alcon.sim.episodes.EpisodeSpec`
+keys), so the rigid protocol's episodes are untouched. :func:`mapped_grid` casts and integrates
+the scans of a drawn traversal; a process keeps the grids of recent episodes (:data:`GRIDS`), so
+the planners of one episode share them.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+from numpy.typing import NDArray
+
+from alcon.errors import AlconError
+from alcon.sim.lidar import LidarConfig
+from alcon.sim.odometry import OdometryConfig, pvp_covariance, radius95_m, sample_estimate
+from alcon.sim.route import RouteConfig, sample_route
+from alcon.sim.scene import ByteLru
+from alcon.world.geodesic import GridGraph
+from alcon.world.grid import Grid, GridFrame
+from alcon.world.scan_map import ScanMapConfig, integrate_scans, occupancy_grid
+
+Poses = tuple[tuple[float, float, float], ...]
+"""Poses (x m, y m, yaw rad) as a hashable record."""
+
+
+@dataclass(frozen=True)
+class MappedPriorConfig:
+    """The mapped drift model (SPEC §4.1)."""
+
+    route: RouteConfig = field(default_factory=RouteConfig)
+    """The earlier traversal: ``before_m`` (20 m), L ~ U[``travel_min_m``, ``travel_max_m``] (30–150 m)."""
+    odometry: OdometryConfig = field(default_factory=OdometryConfig)
+    """The odometry error model (α1…α4 and the heading bias) that bends the prior and sets K."""
+    lidar: LidarConfig = field(default_factory=LidarConfig)
+    """The mapping lidar: ``lidar_range_m`` 10 m, 0.5° beams."""
+    scan_every_m: float = 0.5
+    """[ours] Distance between the route's scans: a front-end integrates a scan per half metre or
+    so of travel (the route's poses lie 0.25 m apart)."""
+    scan_map: ScanMapConfig = field(default_factory=ScanMapConfig)
+    """Log-odds of a hit and a miss, their clamps and the thresholds of the trinary prior."""
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.scan_every_m) and self.scan_every_m > 0):
+            raise AlconError(f"scan-every must be a finite distance > 0 m, got {self.scan_every_m}")
+
+
+@dataclass(frozen=True)
+class Traversal:
+    """A drawn earlier traversal: what the mapped prior of one episode is made from."""
+
+    true_poses: Poses
+    """The route's true poses, in travel order; the last is the episode's start."""
+    estimated_poses: Poses
+    """The odometry estimate of the same poses, anchored at the true start pose."""
+    pvp_indices: tuple[int, ...]
+    """Index of each candidate's PVP pose, in candidate order."""
+    k_m: tuple[float, ...]
+    """Each candidate's K: the 95% radius of its estimated PVP's covariance."""
+    travel_m: float
+    """L: the length of the route from the first candidate's PVP to the start."""
+    config: MappedPriorConfig
+    """The model it was drawn with (its lidar and log-odds make the grid)."""
+
+    @property
+    def predictions_xy(self) -> tuple[tuple[float, float], ...]:
+        """Each candidate's predicted PVP: the estimated pose at its PVP."""
+        return tuple((self.estimated_poses[i][0], self.estimated_poses[i][1]) for i in self.pvp_indices)
+
+
+def _traversable_near(graph: GridGraph, cell: NDArray[np.int64]) -> NDArray[np.int64]:
+    """``cell`` if ``graph`` may traverse it, else the nearest cell it may (a true PVP may fall on
+    a planning cell the resampled mask leaves out)."""
+    if graph.mask[cell[0], cell[1]]:
+        return cell
+    cells = np.argwhere(graph.mask)
+    out: NDArray[np.int64] = cells[int(np.argmin(((cells - cell) ** 2).sum(axis=1)))]
+    return out
+
+
+def draw_traversal(
+    graph: GridGraph, frame: GridFrame, pvp_cells: NDArray[np.int64], targets_xy: NDArray[np.float64],
+    start_cell: NDArray[np.int64], config: MappedPriorConfig, rng: np.random.Generator,
+) -> Traversal:
+    """The earlier traversal through ``graph`` (planning cells of ``frame``) and its estimate.
+
+    With several candidates the route visits the last candidate's PVP first (after ``before_m``),
+    then each earlier one by a shortest route, and travels L from the first candidate's PVP to the
+    start, so every candidate is a pose of the route.
+    """
+    pvps = [_traversable_near(graph, np.asarray(c, dtype=np.int64)) for c in pvp_cells]
+    start = np.asarray(start_cell, dtype=np.int64)
+    last = len(pvps) - 1
+    main = sample_route(graph, frame, pvps[0], targets_xy[0], start, replace(config.route, before_m=0.0) if last else config.route, rng)
+    # In travel order: the leg from the last candidate's PVP (after before_m) to the one before it,
+    # ..., the leg to the first candidate's PVP, then the main route from there to the start.
+    legs = [main]
+    for k in range(1, last + 1):
+        shortest = replace(config.route, before_m=config.route.before_m if k == last else 0.0, travel_min_m=0.0, travel_max_m=0.0)
+        legs.insert(0, sample_route(graph, frame, pvps[k], targets_xy[k], pvps[k - 1], shortest, rng))
+    parts, pvp_at, first = [], [], 0
+    for n, leg in enumerate(legs):
+        keep = leg.world_poses if n == len(legs) - 1 else leg.world_poses[:-1]  # a leg ends where the next begins
+        parts.append(keep)
+        pvp_at.append(first + leg.pvp_index)
+        first += len(keep)
+    poses = np.concatenate(parts)
+    pvp_indices = tuple(pvp_at[::-1])  # candidate order: the main route's PVP is candidate 0's
+    estimate = sample_estimate(poses, config.odometry, rng)
+    k_m = tuple(radius95_m(pvp_covariance(poses, i, config.odometry)) for i in pvp_indices)
+    return Traversal(_as_poses(poses), _as_poses(estimate.world_poses), pvp_indices, k_m, main.travel_m, config)
+
+
+def _as_poses(poses: NDArray[np.float64]) -> Poses:
+    return tuple((float(x), float(y), float(t)) for x, y, t in poses)
+
+
+GRID_CACHE_BYTES: int = 64 * 2**20
+"""Bytes of mapped prior grids a process keeps (:data:`GRIDS`), least recently used dropped first."""
+GRIDS: ByteLru[tuple[Traversal, GridFrame], Grid] = ByteLru(GRID_CACHE_BYTES, lambda grid: int(grid.cells.nbytes))
+"""The process's mapped prior grids by traversal and frame: an episode's planners share one."""
+
+
+def mapped_grid(traversal: Traversal, opaque: NDArray[np.bool_], frame: GridFrame) -> Grid:
+    """The prior of a traversal on ``frame``, from :data:`GRIDS` or made: the lidar cast on the
+    prior-time opacity ``opaque`` at the true poses (one scan per ``scan_every_m``), integrated at
+    the estimated poses."""
+    return GRIDS.get_or_make((traversal, frame), lambda: _make_grid(traversal, opaque, frame))
+
+
+def _make_grid(traversal: Traversal, opaque: NDArray[np.bool_], frame: GridFrame) -> Grid:
+    config = traversal.config
+    true = np.asarray(traversal.true_poses, dtype=np.float64)
+    estimated = np.asarray(traversal.estimated_poses, dtype=np.float64)
+    along_m = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(true[:, :2], axis=0).T))])
+    # A scan where the route has come another scan_every_m, and always at the start pose.
+    keep = np.flatnonzero(np.diff(np.floor(along_m / config.scan_every_m), prepend=-1.0) > 0)
+    keep = np.union1d(keep, [len(true) - 1])
+    scans = config.lidar.on_grid(opaque, frame).scan(true[keep])  # a beam that hit nothing reads the range
+    log_odds = integrate_scans(frame, estimated[keep], scans.range_m, config.lidar.beam_angles_rad(), config.lidar.range_m,
+                               config.scan_map)
+    return occupancy_grid(log_odds, frame, config.scan_map)
