@@ -128,7 +128,7 @@ def _benchmark(args: argparse.Namespace) -> int:
 def _add_study(sub: argparse._SubParsersAction) -> None:
     from alcon.planners.registry import PLANNER_NAMES, RULE_VARIANTS
 
-    p = sub.add_parser("study", help="the SPL-vs-K sweep and the prior-failure study, with reports and figures",
+    p = sub.add_parser("study", help="the SPL-vs-K sweep, the prior-failure and the drift-model studies, with reports and figures",
                        description="Run a study: several benchmarks or a binned analysis, written as report.md plus PNG figures.")
     studies = p.add_subparsers(dest="study", metavar="STUDY", required=True)
     # alcon is alcon:inverse-variance (the calibrated rule), so that variant is not run twice
@@ -143,6 +143,12 @@ def _add_study(sub: argparse._SubParsersAction) -> None:
     _run_options(f, ",".join(PLANNER_NAMES), "alcon-prior-failure")
     f.add_argument("--rates", default="0,0.3,0.6", metavar="P,P,...", help="comma-separated failure rates (default: 0,0.3,0.6)")
     f.set_defaults(func=_study_failure)
+    d = studies.add_parser("drift", help="the same episodes under the rigid and the mapped prior: SPL, paired CIs, K bins",
+                           description="One benchmark per drift model (rigid, mapped) on the same seed: both draw the same "
+                                       "targets and starts. SPL per planner under each model, the paired mapped − rigid per "
+                                       "planner, and SPL per K bin; --prior is ignored (both models run).")
+    _run_options(d, "rf,nf,alc,alcon,alcon+,oracle-map", "alcon-drift")
+    d.set_defaults(func=_study_drift)
 
 
 def _study_k(args: argparse.Namespace) -> int:
@@ -162,6 +168,13 @@ def _study_failure(args: argparse.Namespace) -> int:
     if not rates or any(not 0.0 <= r <= 1.0 for r in rates):
         raise AlconError(f"--rates must be failure rates in [0, 1], got '{args.rates}'")
     print(f"report: {prior_failure(_benchmark_config(args), rates)}")
+    return 0
+
+
+def _study_drift(args: argparse.Namespace) -> int:
+    from alcon.eval.study import drift
+
+    print(f"report: {drift(_benchmark_config(args))}")
     return 0
 
 

@@ -1,4 +1,4 @@
-"""``alcon study``: the K sweep and the prior-failure study on a small run (SPEC §11, §12)."""
+"""``alcon study``: the K sweep, the prior-failure and the drift study on a small run (SPEC §11, §12, §4.1)."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ import pytest
 from alcon.eval.benchmark import BenchmarkConfig
 from alcon.eval.runner import RunConfig
 from alcon.eval.store import EpisodeStore
-from alcon.eval.study import k_sweep, prior_failure, w_alc_curves
+from alcon.eval.study import drift, drift_bins, drift_pairs, k_sweep, prior_failure, prior_facts, w_alc_curves
 from alcon.learning.calibration import Calibration, CalibrationBin
 from alcon.learning.fusion import RULES
 from alcon.sim.episodes import EpisodeConfig
@@ -128,3 +128,89 @@ def test_prior_failure_reports_each_rate_from_its_benchmark(tmp_path: Path) -> N
         finally:
             store.close()
     assert starts[0.0] == starts[0.5]
+
+
+def test_drift_pairs_are_mapped_minus_rigid_per_planner_on_common_episodes(make_row) -> None:
+    rigid = [make_row(episode=e, planner=p, spl=s) for e, p, s in [(0, "rf", 0.5), (1, "rf", 0.2), (2, "rf", 0.9), (0, "nf", 0.4)]]
+    mapped = [make_row(episode=e, planner=p, spl=s, prior_model="mapped")
+              for e, p, s in [(0, "rf", 0.3), (1, "rf", 0.2), (0, "nf", 0.4), (1, "nf", 1.0)]]
+    rf, nf = drift_pairs(["rf", "nf"], rigid, mapped)
+    # rf: episodes 0 and 1 in both, (0.3 - 0.5 + 0.2 - 0.2) / 2 = -0.1; episode 2 has no mapped row
+    assert (rf["planner"], rf["a"], rf["b"], rf["n"]) == ("rf", "mapped", "rigid", 2)
+    assert rf["delta_spl"] == pytest.approx(-0.1)
+    assert rf["ci95"][0] == pytest.approx(-0.2) and rf["ci95"][1] == pytest.approx(0.0)  # the resampled means of {-0.2, 0}
+    # nf: only episode 0 in both, a tie
+    assert (nf["n"], nf["delta_spl"], nf["ci95"]) == (1, 0.0, [0.0, 0.0])
+
+
+def test_drift_bins_widen_the_k_range_to_every_rows_k(make_row) -> None:
+    rows = [make_row(k_m=k) for k in (0.7, 3.0, 11.5)]
+    assert drift_bins(EpisodeConfig(), rows) == ((0.5, 1.0), (1.0, 2.0), (2.0, 4.0), (4.0, 8.0), (8.0, 11.5))
+    assert drift_bins(EpisodeConfig(), rows[:2]) == ((0.5, 1.0), (1.0, 2.0), (2.0, 4.0), (4.0, 6.0))
+
+
+def test_prior_facts_count_each_episode_once(make_row) -> None:
+    rows = [make_row(episode=0, k_m=2.0, pvp_error_m=3.0, travel_m=40.0),
+            make_row(episode=0, planner="nf", k_m=2.0, pvp_error_m=3.0, travel_m=40.0),
+            make_row(episode=1, k_m=4.0, pvp_error_m=1.0, travel_m=100.0)]
+    facts = prior_facts(rows)
+    assert facts == {"episodes": 2, "k_mean_m": 3.0, "k_min_m": 2.0, "k_max_m": 4.0, "pvp_error_mean_m": 2.0,
+                     "within_k": 0.5, "travel_mean_m": 70.0}
+    assert prior_facts([make_row()])["travel_mean_m"] is None
+
+
+@pytest.mark.slow
+def test_drift_runs_both_models_on_the_same_episodes(tmp_path: Path) -> None:
+    report = drift(config(tmp_path / "d", 3))
+    assert report == tmp_path / "d" / "report.md"
+    text = report.read_text()
+    rows = {}
+    for model in ("rigid", "mapped"):
+        store = EpisodeStore(tmp_path / "d" / model / "episodes.sqlite")
+        try:
+            rows[model] = store.rows()
+        finally:
+            store.close()
+        assert {r.prior_model for r in rows[model]} == {model}
+    # The same targets and starts: the mapped model only re-tells K and the predicted PVP.
+    def where(r):
+        return (r.episode, r.planner, r.workspace, r.start_x, r.start_y, r.target_id, r.pvp_x, r.pvp_y, r.shortest_m)
+
+    assert [where(r) for r in rows["rigid"]] == [where(r) for r in rows["mapped"]]
+    assert all(r.travel_m is None for r in rows["rigid"]) and all(r.travel_m is not None for r in rows["mapped"])
+    # rf and nf never read the prior: their episodes are the same under both models, row for row.
+    def outcome(r):
+        return (r.episode, r.planner, r.success, r.spl, r.path_m, r.decisions)
+
+    assert [outcome(r) for r in rows["rigid"]] == [outcome(r) for r in rows["mapped"]]
+
+    def refuse(token: str) -> float:
+        raise AssertionError(f"drift.json holds {token}: not strict JSON")
+
+    record = json.loads((tmp_path / "d" / "drift.json").read_text(), parse_constant=refuse)
+    assert list(record["models"]) == ["rigid", "mapped"]
+    for p in PLANNERS:
+        rigid, mapped = (record["models"][m]["planners"][p] for m in ("rigid", "mapped"))
+        assert rigid == mapped and rigid["n"] == 3
+        assert rigid["spl"] == pytest.approx(np.mean([r.spl for r in rows["rigid"] if r.planner == p]))
+        s = f"{rigid['spl']:.3f} [{rigid['spl_ci95'][0]:.3f}, {rigid['spl_ci95'][1]:.3f}]"
+        assert row_line(text, p).startswith(f"| {p} | {s} | {s} | +0.000 | [+0.000, +0.000] | 3 |")
+    assert [(d["planner"], d["a"], d["b"], d["delta_spl"], d["ci95"], d["n"]) for d in record["paired"]] == [
+        (p, "mapped", "rigid", 0.0, [0.0, 0.0], 3) for p in PLANNERS]
+    assert record["phase2"]["episodes"] + record["decided_in_phase1"] == 3
+    facts = {m: record["models"][m]["prior"] for m in ("rigid", "mapped")}
+    assert facts["rigid"]["within_k"] == 1.0 and facts["rigid"]["travel_mean_m"] is None  # |e| <= K by construction
+    assert 30.0 <= facts["mapped"]["travel_mean_m"] <= 151.0
+    assert facts["mapped"]["k_mean_m"] == pytest.approx(np.mean([r.k_m for r in rows["mapped"] if r.planner == "rf"]))
+    # K bins: every episode in one bin of its own model's K.
+    assert record["bins_m"][0][0] <= min(r.k_m for m in rows for r in rows[m])
+    assert record["bins_m"][-1][1] >= max(r.k_m for m in rows for r in rows[m])
+    for m in ("rigid", "mapped"):
+        cells = record["spl_by_k"][m]["nf"]
+        assert sum(c["n"] for c in cells) == 3
+        line = next(x for x in text.splitlines() if x.startswith(f"| nf | {m} |"))
+        assert line == f"| nf | {m} | " + " | ".join(
+            "–" if not c["n"] else f"{c['spl']:.3f} [{c['ci_lo']:.3f}, {c['ci_hi']:.3f}] (n={c['n']})" for c in cells) + " |"
+    pytest.importorskip("matplotlib")
+    assert (tmp_path / "d" / "spl_by_model.png").is_file() and "![spl_by_model.png](spl_by_model.png)" in text
+    assert (tmp_path / "d" / "spl_vs_k_by_model.png").is_file()

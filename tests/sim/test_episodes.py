@@ -20,6 +20,7 @@ from alcon.errors import AlconError
 from alcon.sim.episodes import EpisodeConfig, sample_episode
 from alcon.sim.prior import Drift, Prior
 from alcon.sim.scene import Scene
+from alcon.world.generator import generate_home
 from alcon.world.grid import FREE, OCCUPIED, UNKNOWN, Grid
 from alcon.world.workspace import Workspace
 
@@ -221,3 +222,17 @@ def test_episode_prior_moves_a_wall_cell_by_the_offset(scene: Scene) -> None:
     inside = (pr >= 0) & (pr < 12) & (pc >= 0) & (pc < 100)
     assert (prior.grid.cells[pr[inside], pc[inside]] == truth[rr[inside], cc[inside]]).all()
     assert inside.sum() > 0
+
+
+def test_goal_fields_reach_the_farthest_start_plus_the_path_budget() -> None:
+    """One rule for how far goal fields reach: 30 m + 150 m + the 10 m margin by default."""
+    from alcon.planners.registry import make_planner
+    from alcon.sim.episodes import GOAL_REACH_MARGIN_M
+
+    assert EpisodeConfig().goal_reach_m == 30.0 + 150.0 + GOAL_REACH_MARGIN_M == 190.0
+    wide = EpisodeConfig(max_start_distance_m=40.0, max_path_m=250.0)
+    assert wide.goal_reach_m == 300.0
+    spec = sample_episode(Scene(generate_home(2)), wide, np.random.default_rng(0))
+    assert spec is not None
+    oracle_map = make_planner("oracle-map", truth=spec, episode=wide, furnish_seed=None)
+    assert oracle_map.config.limit_m == 300.0  # type: ignore[attr-defined]

@@ -1,4 +1,4 @@
-"""``alcon study`` and ``alcon calibrate`` (SPEC §11, §12; issue "beyond").
+"""``alcon study`` and ``alcon calibrate`` (SPEC §11, §12, §4.1; issue "beyond").
 
 * ``k-sweep``: one benchmark over K ~ U[k_min, k_max] with every planner and ALCON under each
   w_ALC rule; SPL per K bin (:func:`alcon.eval.figures.k_bins_m` of the run's K range: 0.5–1, 1–2,
@@ -7,6 +7,9 @@
   linear rule's K_max the run's k_max; default ALCON's curve and w_ALC(K) beside ALC's and ON's.
 * ``prior-failure``: one benchmark per catastrophic-failure rate (default 0, 0.3, 0.6) on the
   same episodes' seeds; SPL against the rate with CIs, and each planner's loss relative to rate 0.
+* ``drift``: one benchmark per drift model (``rigid``, ``mapped``: SPEC §4.12, §4.1) on the same
+  episodes' seeds; SPL per planner under each, the paired ``mapped − rigid`` per planner (episodes
+  pair by index: the models share targets and starts) and SPL per K bin under each.
 * ``calibrate`` (:func:`calibrate`): σ_ON and σ_ALC(K) of :mod:`alcon.learning.calibration`, measured
   on procedural homes that no benchmark uses.
 
@@ -22,6 +25,7 @@ import math
 import multiprocessing
 import time
 import warnings
+import zlib
 from collections.abc import Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field, replace
@@ -35,16 +39,17 @@ from tqdm import tqdm
 from alcon._io import atomic_write_text, ensure_writable_dir
 from alcon.errors import AlconError
 from alcon.eval.benchmark import BenchmarkConfig, run_benchmark, strict_json
-from alcon.eval.figures import alcon_vs_k, k_bin_table, k_bins_m, save_png
+from alcon.eval.figures import alcon_vs_k, band_ylim, k_bin_table, k_bins_m, save_png
+from alcon.eval.metrics import paired_delta
 from alcon.eval.report import pair_table, phase1_line, phase2_heading, planner_table, results_table
 from alcon.eval.rows import EpisodeRow
 from alcon.eval.runner import RunConfig, episode_spec, run_episode
 from alcon.eval.store import EpisodeStore
-from alcon.eval.summary import Summary
+from alcon.eval.summary import PHASE2_SCOPE, Block, Summary, decided_in_phase1, set_names, workspace_set
 from alcon.learning.calibration import Calibration, calibration_document, calibration_table, write_calibration
 from alcon.learning.fusion import RULES, FusionConfig, ResolvedFusion, resolve_fusion
 from alcon.planners.episode import Step
-from alcon.sim.episodes import EpisodeConfig
+from alcon.sim.episodes import EpisodeConfig, PriorModel
 from alcon.world.catalog import PROCEDURAL_PREFIX, procedural_names
 from alcon.world.grid import UNKNOWN
 
@@ -206,6 +211,209 @@ def prior_failure(config: BenchmarkConfig, rates: Sequence[float] = FAILURE_RATE
         pass
     report = out / "report.md"
     atomic_write_text(report, "\n".join(lines) + "\n")
+    return report
+
+
+DRIFT_BASE: PriorModel = "rigid"
+"""The reference of the drift study's paired differences: the paper table's model."""
+DRIFT_OTHER: PriorModel = "mapped"
+"""The model compared with it (SPEC §4.1)."""
+
+
+def drift_pairs(planners: Sequence[str], base: Sequence[EpisodeRow], other: Sequence[EpisodeRow], scope: str = "") -> list[dict[str, Any]]:
+    """Per planner, the paired SPL difference ``mapped − rigid`` over the episodes both models ran:
+    ``{"planner", "a": "mapped", "b": "rigid", "delta_spl", "ci95", "n"}``.
+
+    The models share every episode's target and start (:func:`alcon.sim.episodes.sample_episode`
+    draws the rigid episode first), so an episode index names one pair; the bootstrap resamples
+    episodes, one fixed stream per planner and ``scope``.
+    """
+    out: list[dict[str, Any]] = []
+    for p in planners:
+        a = {r.episode: r.spl for r in other if r.planner == p}
+        b = {r.episode: r.spl for r in base if r.planner == p}
+        common = sorted(set(a) & set(b))
+        stream = np.random.default_rng(zlib.crc32("|".join(("drift", p, scope)).encode()))
+        delta, (lo, hi) = paired_delta([a[e] for e in common], [b[e] for e in common], stream)
+        out.append({"planner": p, "a": DRIFT_OTHER, "b": DRIFT_BASE, "delta_spl": delta, "ci95": [lo, hi], "n": len(common)})
+    return out
+
+
+def prior_facts(rows: Sequence[EpisodeRow]) -> dict[str, float | int | None]:
+    """What one model told the planners, over its episodes (one row each, the first candidate's):
+    ``episodes``, mean and range of K, mean |predicted − true PVP|, the share of episodes whose
+    error lies within K, and the mean travel L (None without a route)."""
+    first: dict[int, EpisodeRow] = {}
+    for r in rows:
+        first.setdefault(r.episode, r)
+    mine = list(first.values())
+    if not mine:
+        return {"episodes": 0, "k_mean_m": None, "k_min_m": None, "k_max_m": None, "pvp_error_mean_m": None,
+                "within_k": None, "travel_mean_m": None}
+    k = np.array([r.k_m for r in mine], dtype=float)
+    err = np.array([r.pvp_error_m for r in mine], dtype=float)
+    travel = [r.travel_m for r in mine if r.travel_m is not None]
+    return {"episodes": len(mine), "k_mean_m": float(k.mean()), "k_min_m": float(k.min()), "k_max_m": float(k.max()),
+            "pvp_error_mean_m": float(err.mean()), "within_k": float(np.mean(err <= k)),
+            "travel_mean_m": float(np.mean(travel)) if travel else None}
+
+
+def drift_bins(episode: EpisodeConfig, rows: Sequence[EpisodeRow]) -> tuple[tuple[float, float], ...]:
+    """:func:`~alcon.eval.figures.k_bins_m` over the run's K range widened to every row's K [ours]:
+    a mapped K is an honest 95% radius, not a draw from [k_min, k_max], and may fall outside it."""
+    k = [r.k_m for r in rows]
+    return k_bins_m(min([episode.k_min_m, *k]), max([episode.k_max_m, *k]))
+
+
+def _drift_table(planners: Sequence[str], blocks: dict[str, Block], pairs: Sequence[dict[str, Any]]) -> list[str]:
+    """SPL under each model with its CI, and the paired ``mapped − rigid``, one line per planner."""
+    lines = [f"| planner | SPL {DRIFT_BASE} [95% CI] | SPL {DRIFT_OTHER} [95% CI] | {DRIFT_OTHER} − {DRIFT_BASE} | paired 95% CI | n |",
+             "|---|---|---|---|---|---|"]
+    by = {d["planner"]: d for d in pairs}
+    for p in planners:
+        cells = []
+        for model in (DRIFT_BASE, DRIFT_OTHER):
+            s = blocks[model]["planners"][p]
+            cells.append(f"{s['spl']:.3f} [{s['spl_ci95'][0]:.3f}, {s['spl_ci95'][1]:.3f}]")
+        d = by[p]
+        lo, hi = d["ci95"]
+        lines.append(f"| {p} | " + " | ".join(cells) + f" | {d['delta_spl']:+.3f} | [{lo:+.3f}, {hi:+.3f}] | {d['n']} |")
+    return lines
+
+
+def _drift_figures(out: Path, planners: Sequence[str], summaries: dict[str, Summary],
+                   tables: dict[str, dict[str, list[dict[str, float]]]], bins: Sequence[tuple[float, float]]) -> list[str]:
+    """``spl_by_model.png`` (SPL per planner under each model, 95% CI whiskers) and
+    ``spl_vs_k_by_model.png`` (SPL per K bin, rigid solid, mapped dashed); ImportError without matplotlib."""
+    from matplotlib.figure import Figure
+
+    colours = {DRIFT_BASE: "#4C72B0", DRIFT_OTHER: "#DD8452"}
+    fig = Figure(figsize=(max(4.5, 1.0 * len(planners) + 2.0), 3.6))
+    ax = fig.add_subplot()
+    x = np.arange(len(planners))
+    for g, model in enumerate((DRIFT_BASE, DRIFT_OTHER)):
+        s = summaries[model]["planners"]
+        spl = np.nan_to_num(np.array([s[p]["spl"] for p in planners], dtype=float))
+        ci = np.array([[np.nan if v is None else v for v in s[p]["spl_ci95"]] for p in planners], dtype=float).reshape(-1, 2)
+        err = np.nan_to_num(np.vstack([spl - ci[:, 0], ci[:, 1] - spl]).clip(min=0.0))
+        ax.bar(x + (g - 0.5) * 0.38, spl, width=0.38, color=colours[model], label=model, yerr=err, capsize=3)
+    ax.set_xticks(x, list(planners))
+    ax.set_ylabel("SPL")
+    ax.legend(fontsize=8, frameon=False)
+    ax.set_title(f"SPL under the {DRIFT_BASE} and the {DRIFT_OTHER} prior\n(same episodes; 95% bootstrap CI)", fontsize=9)
+    fig.tight_layout()
+    save_png(fig, out / "spl_by_model.png")
+
+    fig = Figure(figsize=(7.5, 3.8))
+    ax = fig.add_subplot()
+    xb = np.arange(len(bins))
+    cmap = ["#4C72B0", "#DD8452", "#55A868", "#C44E52", "#8172B3", "#937860", "#DA8BC3", "#8C8C8C", "#CCB974", "#64B5CD"]
+    bands: list[NDArray[np.float64]] = []
+    for i, p in enumerate(planners):
+        for model, style in ((DRIFT_BASE, "-"), (DRIFT_OTHER, "--")):
+            cells = tables[model][p]
+            mean = np.array([c["spl"] for c in cells], dtype=float)
+            ax.plot(xb, mean, style, marker="o", color=cmap[i % len(cmap)], label=f"{p} ({model})", linewidth=1.4)
+            bands.append(mean)
+    counts = {m: [int(max((tables[m][p][j]["n"] for p in planners), default=0)) for j in range(len(bins))] for m in tables}
+    ax.set_xticks(xb, [f"{lo:g}–{hi:g}\nn={counts[DRIFT_BASE][j]}/{counts[DRIFT_OTHER][j]}" for j, (lo, hi) in enumerate(bins)])
+    ax.set_xlabel(f"prior uncertainty K (m); n = {DRIFT_BASE}/{DRIFT_OTHER} episodes")
+    ax.set_ylabel("SPL")
+    ax.set_ylim(*band_ylim(bands))
+    ax.grid(axis="y", alpha=0.3)
+    ax.set_title(f"SPL per K bin: {DRIFT_BASE} solid, {DRIFT_OTHER} dashed", fontsize=10)
+    ax.legend(fontsize=7, loc="center left", bbox_to_anchor=(1.0, 0.5), frameon=False)
+    fig.tight_layout()
+    save_png(fig, out / "spl_vs_k_by_model.png")
+    return ["spl_by_model.png", "spl_vs_k_by_model.png"]
+
+
+def drift(config: BenchmarkConfig) -> Path:
+    """Run the same episodes under the ``rigid`` and the ``mapped`` prior; returns the report's path.
+
+    One benchmark per model (``rigid/``, ``mapped/`` below ``config.out``, each resumable), with
+    the run's seed: both models draw the same targets and starts, so every planner's SPL is paired
+    by episode. ``drift.json`` (strict JSON) holds per model the planners' SPL and CIs (pooled and
+    phase 2) and what the planners were told (:func:`prior_facts`); the paired ``mapped − rigid``
+    per planner (:func:`drift_pairs`) pooled, in phase 2 and per workspace set; and SPL per K bin
+    (:func:`drift_bins`, :func:`~alcon.eval.figures.k_bin_table`) under each model. The run's own
+    ``prior_model`` is ignored.
+    """
+    out = ensure_writable_dir(config.out)
+    models = (DRIFT_BASE, DRIFT_OTHER)
+    summaries: dict[str, Summary] = {}
+    rows: dict[str, list[EpisodeRow]] = {}
+    for model in models:
+        run = replace(config.run, episode=replace(config.run.episode, prior_model=model))
+        summaries[model] = run_benchmark(replace(config, run=run, out=out / model))
+        rows[model] = _rows(out / model)
+    planners = list(config.planners)
+    episode = config.run.episode
+    # Phase 1 is random frontiers, blind to the prior: the same episodes are decided in it under both models.
+    early = decided_in_phase1(planners, rows[DRIFT_BASE] + rows[DRIFT_OTHER], episode.rf_decisions)
+    late = {m: [r for r in rows[m] if r.episode not in early] for m in models}
+    pooled = drift_pairs(planners, rows[DRIFT_BASE], rows[DRIFT_OTHER])
+    phase2 = drift_pairs(planners, late[DRIFT_BASE], late[DRIFT_OTHER], scope=PHASE2_SCOPE)
+    names = set_names(summaries[DRIFT_BASE]["workspaces"], rows[DRIFT_BASE] + rows[DRIFT_OTHER])
+    sets = {s: drift_pairs(planners, [r for r in rows[DRIFT_BASE] if workspace_set(r.workspace) == s],
+                           [r for r in rows[DRIFT_OTHER] if workspace_set(r.workspace) == s], scope=s)
+            for s in names} if len(names) > 1 else {}
+    bins = drift_bins(episode, rows[DRIFT_BASE] + rows[DRIFT_OTHER])
+    tables: dict[str, dict[str, list[dict[str, float]]]] = {m: k_bin_table(planners, rows[m], bins) for m in models}
+    facts = {m: prior_facts(rows[m]) for m in models}
+    n_p2 = len({r.episode for m in models for r in late[m]})
+    s0 = summaries[DRIFT_BASE]
+    lines = ["# alcon study drift", "",
+             f"The same {s0['episodes']} episodes (seed {s0['seed']}, {len(s0['workspaces'])} workspace(s)) under the `{DRIFT_BASE}` "
+             f"prior (the truth moved as one block, K ~ U[{episode.k_min_m:g}, {episode.k_max_m:g}] m) and the `{DRIFT_OTHER}` "
+             "prior (the map a SLAM front-end built along a drifting earlier route, K its 95% radius; SPEC §4.1). "
+             "Both draw the same targets and starts, so each planner's SPL is paired by episode.", "",
+             "## What the planners were told", "",
+             "| model | episodes | K mean (m) | K range (m) | mean \\|predicted − true PVP\\| (m) | error ≤ K | mean travel L (m) |",
+             "|---|---|---|---|---|---|---|"]
+
+    def num(v: object, fmt: str) -> str:
+        return "–" if v is None else format(v, fmt)
+
+    for m in models:
+        f = facts[m]
+        lines.append(f"| {m} | {f['episodes']} | {num(f['k_mean_m'], '.2f')} | {num(f['k_min_m'], '.2f')}–{num(f['k_max_m'], '.2f')} | "
+                     f"{num(f['pvp_error_mean_m'], '.2f')} | {num(f['within_k'], '.3f')} | {num(f['travel_mean_m'], '.1f')} |")
+    lines += ["", "## SPL per planner (95% bootstrap CI) and the paired difference", "",
+              *_drift_table(planners, {m: summaries[m] for m in models}, pooled), "",
+              f"## Phase 2 ({n_p2} episodes; {len(early)} decided in phase 1 left out)", "",
+              *_drift_table(planners, {m: summaries[m]["phase2"] for m in models}, phase2), ""]
+    for s, pairs in sets.items():
+        lines += [f"## Set `{s}`", "", *_drift_table(planners, {m: summaries[m]["sets"][s] for m in models}, pairs), ""]
+    lines += ["## SPL per K bin (95% bootstrap CI)", "", "An episode falls in the bin of its own model's K.", "",
+              "| planner | model | " + " | ".join(f"K {lo:g}–{hi:g} m" for lo, hi in bins) + " |",
+              "|---|---|" + "---|" * len(bins)]
+    for p in planners:
+        for m in models:
+            cells = ["–" if not c["n"] else f"{c['spl']:.3f} [{c['ci_lo']:.3f}, {c['ci_hi']:.3f}] (n={int(c['n'])})" for c in tables[m][p]]
+            lines.append(f"| {p} | {m} | " + " | ".join(cells) + " |")
+    lines += ["", "Each model's full report: " + ", ".join(f"[{m}/report.md]({m}/report.md)" for m in models) + "."]
+    try:
+        figures = _drift_figures(out, planners, summaries, tables, bins)
+        lines += [""] + [f"![{f}]({f})" for f in figures]
+    except ImportError:
+        pass
+    record = {
+        "seed": s0["seed"], "episodes": s0["episodes"], "workspaces": s0["workspaces"], "planners": planners,
+        "models": {m: {"prior": facts[m],
+                       "planners": {p: {k: summaries[m]["planners"][p][k] for k in ("n", "spl", "spl_ci95")} for p in planners},
+                       "phase2": {p: {k: summaries[m]["phase2"]["planners"][p][k] for k in ("n", "spl", "spl_ci95")} for p in planners}}
+                   for m in models},
+        "decided_in_phase1": len(early),
+        "paired": pooled,
+        "phase2": {"episodes": n_p2, "paired": phase2},
+        "sets": {s: {"paired": pairs} for s, pairs in sets.items()},
+        "bins_m": bins,
+        "spl_by_k": tables,
+    }
+    report = out / "report.md"
+    atomic_write_text(report, "\n".join(lines) + "\n")
+    atomic_write_text(out / "drift.json", json.dumps(strict_json(record), indent=1, allow_nan=False) + "\n")
     return report
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -103,8 +104,9 @@ class OracleMapConfig:
 
     look_ahead_m: float = 1.0
     """On reaching a waypoint, face the true path this far beyond it [ours]."""
-    limit_m: float = 250.0
-    """Radius of the true geodesic field around the PVPs (m): the farthest start plus the path budget, with margin."""
+    limit_m: float = math.inf
+    """Radius of the true geodesic field around the PVPs (m); the registry passes the protocol's
+    :attr:`~alcon.sim.episodes.EpisodeConfig.goal_reach_m`."""
 
 
 class OracleMap(Planner):

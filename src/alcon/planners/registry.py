@@ -95,8 +95,7 @@ def true_graph(workspace: str, furnish_seed: int | None, robot: RobotModel) -> t
 def _oracle_map(*, robot: RobotModel, episode: EpisodeConfig, furnish_seed: int | None, truth: EpisodeSpec | None) -> Planner:
     assert truth is not None  # make_planner refuses a planner that needs the truth without it
     world, graph = true_graph(truth.workspace, furnish_seed, robot)
-    limit_m = episode.max_start_distance_m + episode.max_path_m + 10.0
-    return OracleMap(truth, world, graph, OracleMapConfig(limit_m=limit_m))
+    return OracleMap(truth, world, graph, OracleMapConfig(limit_m=episode.goal_reach_m))
 
 
 def _tfp(*, robot: RobotModel, episode: EpisodeConfig, furnish_seed: int | None, truth: EpisodeSpec | None) -> Planner:

@@ -12,9 +12,11 @@ from functools import partial
 from typing import Literal
 
 import numpy as np
+from numpy.typing import NDArray
 
 from alcon.errors import AlconError
-from alcon.sim.mapped_prior import MappedPriorConfig, Traversal, draw_traversal, mapped_grid
+from alcon.sim.mapped_prior import MappedPriorConfig, Traversal, draw_log_traversal, draw_traversal, mapped_grid
+from alcon.sim.odometry import wrap_rad
 from alcon.sim.prior import Drift, Prior
 from alcon.sim.scene import Scene
 
@@ -26,6 +28,9 @@ PLANNER_STREAM: int = 2
 so that existing episodes keep their rows."""
 PRIOR_STREAM: int = 3
 """Third key of the stream of a mapped prior's earlier route and odometry noise (SPEC §4.1)."""
+
+GOAL_REACH_MARGIN_M: float = 10.0
+"""Margin of :attr:`EpisodeConfig.goal_reach_m` [ours]: true geodesics and the planning grid's paths differ a little."""
 
 PriorModel = Literal["rigid", "mapped"]
 PRIOR_MODELS: tuple[PriorModel, ...] = ("rigid", "mapped")
@@ -85,6 +90,12 @@ class EpisodeConfig:
     @property
     def budget(self) -> dict[str, float]:
         return {"decisions": self.max_decisions, "path_m": self.max_path_m}
+
+    @property
+    def goal_reach_m(self) -> float:
+        """How far from the goal a robot of this protocol can get: the farthest start plus the path
+        budget, with :data:`GOAL_REACH_MARGIN_M`; goal fields need reach no farther."""
+        return self.max_start_distance_m + self.max_path_m + GOAL_REACH_MARGIN_M
 
 
 @dataclass(frozen=True)
@@ -163,7 +174,8 @@ class EpisodeSpec:
         """What the planner is told of the prior map, on ``scene`` (the scene the spec was sampled on)."""
         predictions, k_m = tuple(t.pred_xy for t in self.targets), tuple(t.k_m for t in self.targets)
         if self.traversal is not None:
-            return Prior(partial(mapped_grid, self.traversal, scene.opaque, scene.grid.frame), predictions, k_m)
+            grid = partial(mapped_grid, self.traversal, scene.opaque, scene.grid.frame, scene.workspace.trajectory)
+            return Prior(grid, predictions, k_m)
         t0 = self.targets[0]
         drift = Drift(t0.pvp_xy, (t0.pred_xy[0] - t0.pvp_xy[0], t0.pred_xy[1] - t0.pvp_xy[1]), t0.rotation_rad)
         return Prior(partial(drift.moved_grid, scene.grid), predictions, k_m)
@@ -211,6 +223,8 @@ def sample_episode(
     allowed distance, and the spec's cells are planning cells (:class:`~alcon.sim.scene.Scene`).
     """
     ws = scene.workspace
+    if config.prior_model == "mapped" and ws.trajectory is not None:
+        return _log_episode(scene, config, episode, seed)
     # Objects in random order; success regions are computed only until enough targets are found
     # (a furnished office floor holds hundreds of objects).
     object_ids: list[int] = []
@@ -221,7 +235,7 @@ def sample_episode(
                 break
     if len(object_ids) < config.n_targets:
         return None
-    goals = scene.goal_field(object_ids)
+    goals = scene.goal_field(object_ids, config.goal_reach_m)
     plan_cells = np.argwhere(scene.traversable)
     truth_cells = scene.truth_cell(plan_cells)
     d = goals.at(truth_cells)
@@ -270,3 +284,109 @@ def _mapped(scene: Scene, spec: EpisodeSpec, config: EpisodeConfig) -> EpisodeSp
         for t, k, pred in zip(spec.targets, traversal.k_m, traversal.predictions_xy, strict=True)
     )
     return replace(spec, targets=targets, traversal=traversal)
+
+
+def _log_episode(scene: Scene, config: EpisodeConfig, episode: int, seed: int) -> EpisodeSpec | None:
+    """A mapped episode on a log workspace (SPEC §4.1, §4.3), or None when the log holds none.
+
+    The PVPs and the start are poses of the log: the start a pose on a traversable cell whose
+    geodesic distance to the success region is within the start distances, candidate 0's PVP a
+    pose before it in that target's success region, the travel between them as near a drawn L ~
+    U[``travel_min_m``, ``travel_max_m``] as the log allows (within the range where it can), every
+    further candidate's PVP a pose before candidate 0's. Targets are tried in random order among
+    the objects within the recognition radius of the route. The start faces as the log does.
+    Everything is drawn from the episode's prior stream, so no other episode changes; success and
+    l are judged on the true map (the log's scans at its corrected poses) as on any workspace.
+    """
+    ws = scene.workspace
+    assert ws.trajectory is not None
+    rng = np.random.default_rng([seed, episode, PRIOR_STREAM])
+    route = config.mapped.route
+    poses = ws.trajectory.pose_xytheta
+    along_m = ws.trajectory.cumulative_m()
+    frame, truth_frame = scene.grid.frame, scene.truth.grid.frame
+    cells = frame.world_to_cell(poses[:, :2])
+    standable = frame.contains(cells)
+    standable[standable] = scene.traversable[cells[standable, 0], cells[standable, 1]]
+    truth_cells = truth_frame.world_to_cell(poses[:, :2])
+    truth_flat = np.full(len(poses), -1, dtype=np.int64)  # -1: off the true map
+    on_truth = truth_frame.contains(truth_cells)
+    truth_flat[on_truth] = np.ravel_multi_index(tuple(truth_cells[on_truth].T), truth_frame.shape)
+    at_start = scene.truth_cell(np.where(standable[:, None], cells, 0))  # the true cell l is read at
+
+    def seen_from(oid: int) -> NDArray[np.bool_]:
+        """Poses on a traversable cell of the object's success region."""
+        region = np.ravel_multi_index(tuple(scene.success_region(oid).T), truth_frame.shape)
+        inside: NDArray[np.bool_] = standable & np.isin(truth_flat, region)
+        return inside
+
+    travel_m = float(rng.uniform(route.travel_min_m, route.travel_max_m))
+    radius_m = scene.robot.recognition_radius_m
+    near = np.array([o.id for o in ws.objects if float(o.distance_m(poses[:, :2]).min()) <= radius_m], dtype=np.int64)
+    order = [int(oid) for oid in rng.permutation(near)]
+    chosen: list[tuple[int, int]] = []  # (object, PVP pose index), candidate 0 first
+    start = -1
+    for pos, oid in enumerate(order):
+        pvp_ok = seen_from(oid)
+        if not pvp_ok.any():
+            continue
+        d = scene.goal_field([oid]).at(at_start)
+        start_ok = standable & (d >= config.min_start_distance_m) & (d <= config.max_start_distance_m)
+        pair = _log_pair(along_m, pvp_ok, start_ok, travel_m, route.travel_min_m, route.travel_max_m, rng)
+        if pair is None:
+            continue
+        chosen, start = [(oid, pair[0])], pair[1]
+        # Further candidates: seen from a pose before candidate 0's PVP, no nearer the start than allowed
+        for other in order[pos + 1 :]:
+            if len(chosen) == config.n_targets:
+                break
+            before = seen_from(other)
+            before[pair[0] :] = False
+            if before.any() and scene.goal_field([other]).at(at_start[start]) >= config.min_start_distance_m:
+                ids = np.flatnonzero(before)
+                chosen.append((other, int(ids[rng.integers(len(ids))])))
+        if len(chosen) == config.n_targets:
+            break
+    else:
+        return None
+    traversal = draw_log_traversal(ws.trajectory, [i for _, i in chosen], start, config.mapped, rng)
+    targets = []
+    for (oid, i), k_m, pred in zip(chosen, traversal.k_m, traversal.predictions_xy, strict=True):
+        pvp_xy = poses[i, :2]
+        failed = bool(rng.random() < config.prior_failure_rate)
+        told = _predict(scene, pvp_xy, cells[i], k_m, True, rng) if failed else np.asarray(pred)
+        obj = ws.objects[oid]
+        targets.append(TargetSpec(oid, obj.label, obj.center_xy, obj.size_xy, (int(cells[i, 0]), int(cells[i, 1])),
+                                  (float(pvp_xy[0]), float(pvp_xy[1])), k_m, (float(told[0]), float(told[1])), 0.0, failed))
+    object_ids = [oid for oid, _ in chosen]
+    start_xy = frame.cell_to_world(cells[start])
+    return EpisodeSpec(
+        episode, seed, ws.name, (int(cells[start, 0]), int(cells[start, 1])), (float(start_xy[0]), float(start_xy[1])),
+        float(wrap_rad(poses[start, 2])), tuple(targets), float(scene.goal_field(object_ids).at(at_start[start])), traversal,
+    )
+
+
+def _log_pair(
+    along_m: NDArray[np.float64], pvp_ok: NDArray[np.bool_], start_ok: NDArray[np.bool_], travel_m: float,
+    travel_min_m: float, travel_max_m: float, rng: np.random.Generator,
+) -> tuple[int, int] | None:
+    """A PVP pose and a later start pose (log indices), or None: the PVP uniform among those with a
+    start after them within the travel range, else (the log allows none) among those with any
+    start after them; then the start whose travel from it is nearest ``travel_m``."""
+    n = len(along_m)
+    idx = np.arange(n)
+    # starts after pose i within the range are the window [lo, hi) of the (nondecreasing) distance
+    lo = np.maximum(np.searchsorted(along_m, along_m + travel_min_m, side="left"), idx + 1)
+    hi = np.searchsorted(along_m, along_m + travel_max_m, side="right")
+    count = np.concatenate([[0], np.cumsum(start_ok)])
+    in_range = pvp_ok & (hi > lo) & (count[np.maximum(hi, lo)] > count[lo])
+    later = pvp_ok & (count[n] > count[np.minimum(idx + 1, n)])
+    pick = in_range if in_range.any() else later
+    if not pick.any():
+        return None
+    candidates = np.flatnonzero(pick)
+    i = int(candidates[rng.integers(len(candidates))])
+    window = slice(int(lo[i]), int(hi[i])) if in_range.any() else slice(i + 1, n)
+    starts = np.flatnonzero(start_ok[window]) + window.start
+    j = int(starts[np.argmin(np.abs(along_m[starts] - along_m[i] - travel_m))])
+    return i, j

@@ -1,7 +1,9 @@
 """Mapped priors: the map a SLAM front-end builds along a drifting earlier route (SPEC §4.1).
 
 The earlier traversal (:mod:`alcon.sim.route`) passes every candidate's PVP, the first drawn last,
-travels L metres and ends at the episode's start. Its odometry estimate (:mod:`alcon.sim.odometry`)
+travels L metres and ends at the episode's start. On a log workspace (SPEC §4.3) it is a stretch
+of the log's own trajectory (:func:`draw_log_traversal`), and the prior integrates the log's real
+scans instead of casting the lidar. Its odometry estimate (:mod:`alcon.sim.odometry`)
 is anchored at the true start pose. A 360° lidar (:mod:`alcon.sim.lidar`) is cast on the
 prior-time world at the *true* poses, and its scans are integrated as log-odds occupancy
 (:mod:`alcon.world.scan_map`) at the *estimated* poses: the prior is exact where the robot stands
@@ -20,6 +22,7 @@ the planners of one episode share them.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -27,12 +30,14 @@ from numpy.typing import NDArray
 
 from alcon.errors import AlconError
 from alcon.sim.lidar import LidarConfig
-from alcon.sim.odometry import OdometryConfig, pvp_covariance, radius95_m, sample_estimate
+from alcon.sim.odometry import OdometryConfig, pvp_covariance, radius95_m, sample_estimate, wrap_rad
 from alcon.sim.route import RouteConfig, sample_route
 from alcon.sim.scene import ByteLru
 from alcon.world.geodesic import GridGraph
 from alcon.world.grid import Grid, GridFrame
+from alcon.world.log_workspace import LOG_SCAN_MAP
 from alcon.world.scan_map import ScanMapConfig, integrate_scans, occupancy_grid
+from alcon.world.trajectory import Trajectory
 
 Poses = tuple[tuple[float, float, float], ...]
 """Poses (x m, y m, yaw rad) as a hashable record."""
@@ -53,6 +58,9 @@ class MappedPriorConfig:
     so of travel (the route's poses lie 0.25 m apart)."""
     scan_map: ScanMapConfig = field(default_factory=ScanMapConfig)
     """Log-odds of a hit and a miss, their clamps and the thresholds of the trinary prior."""
+    log_scan_map: ScanMapConfig = field(default_factory=lambda: LOG_SCAN_MAP)
+    """How a log workspace's real scans make its prior (SPEC §4.3): as they made its true map
+    (:data:`~alcon.world.log_workspace.LOG_SCAN_MAP`: beams used to 10 m, no-return beams skipped)."""
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.scan_every_m) and self.scan_every_m > 0):
@@ -75,6 +83,9 @@ class Traversal:
     """L: the length of the route from the first candidate's PVP to the start."""
     config: MappedPriorConfig
     """The model it was drawn with (its lidar and log-odds make the grid)."""
+    log_indices: tuple[int, ...] | None = None
+    """On a log workspace, the log's index of each of ``true_poses``: the scans the prior
+    integrates (:func:`draw_log_traversal`); None where the lidar is cast (a plain workspace)."""
 
     @property
     def predictions_xy(self) -> tuple[tuple[float, float], ...]:
@@ -125,6 +136,49 @@ def draw_traversal(
     return Traversal(_as_poses(poses), _as_poses(estimate.world_poses), pvp_indices, k_m, main.travel_m, config)
 
 
+def draw_log_traversal(
+    trajectory: Trajectory, pvp_indices: Sequence[int], start_index: int, config: MappedPriorConfig, rng: np.random.Generator,
+) -> Traversal:
+    """The earlier traversal on a log workspace (SPEC §4.3) and its estimate: the logged poses from
+    ``before_m`` before the earliest PVP (or the log's first pose) to the start, ``pvp_indices``
+    (log indices, in candidate order) all before ``start_index``.
+
+    The odometry model's α's are per step of ``route.step_m`` (:mod:`alcon.sim.odometry`), while a
+    log holds a pose per scan (about 1 m apart in the dev logs, 0.1 m in one): the estimate is
+    drawn on the logged poses with every longer step split evenly into steps of at most
+    ``step_m`` (position and heading interpolated), and read back at the logged poses.
+    """
+    poses = np.asarray(trajectory.pose_xytheta, dtype=np.float64)
+    n = len(poses)
+    if not 0 <= start_index < n or not pvp_indices or any(not 0 <= i < start_index for i in pvp_indices):
+        raise ValueError(f"PVP indices {tuple(pvp_indices)} must lie before the start index {start_index} of {n} poses")
+    along_m = trajectory.cumulative_m()
+    earliest = min(pvp_indices)
+    # the last pose at least before_m before the earliest PVP
+    first = min(max(int(np.searchsorted(along_m, along_m[earliest] - config.route.before_m, side="right")) - 1, 0), earliest)
+    route = poses[first : start_index + 1]
+    dense, at = _split_steps(route, config.route.step_m)
+    estimate = sample_estimate(dense, config.odometry, rng).world_poses[at]
+    pvps = tuple(int(i) - first for i in pvp_indices)
+    k_m = tuple(radius95_m(pvp_covariance(dense, int(at[i]), config.odometry)) for i in pvps)
+    travel_m = float(along_m[start_index] - along_m[pvp_indices[0]])
+    return Traversal(_as_poses(route), _as_poses(estimate), pvps, k_m, travel_m, config, tuple(range(first, start_index + 1)))
+
+
+def _split_steps(poses: NDArray[np.float64], step_m: float) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+    """``poses`` with each step longer than ``step_m`` split evenly, and the index of each pose
+    of ``poses`` among them."""
+    d = np.diff(poses, axis=0)
+    d[:, 2] = wrap_rad(d[:, 2])  # the shorter way round
+    parts = np.maximum(np.ceil(np.hypot(d[:, 0], d[:, 1]) / step_m - 1e-9), 1).astype(np.int64)
+    at = np.concatenate([[0], np.cumsum(parts)])
+    which = np.repeat(np.arange(len(parts)), parts)
+    frac = (np.arange(int(at[-1])) - at[which]) / parts[which]
+    dense = np.concatenate([poses[which] + frac[:, None] * d[which], poses[-1:]])
+    dense[:, 2] = wrap_rad(dense[:, 2])
+    return dense, at
+
+
 def _as_poses(poses: NDArray[np.float64]) -> Poses:
     return tuple((float(x), float(y), float(t)) for x, y, t in poses)
 
@@ -135,14 +189,18 @@ GRIDS: ByteLru[tuple[Traversal, GridFrame], Grid] = ByteLru(GRID_CACHE_BYTES, la
 """The process's mapped prior grids by traversal and frame: an episode's planners share one."""
 
 
-def mapped_grid(traversal: Traversal, opaque: NDArray[np.bool_], frame: GridFrame) -> Grid:
-    """The prior of a traversal on ``frame``, from :data:`GRIDS` or made: the lidar cast on the
-    prior-time opacity ``opaque`` at the true poses (one scan per ``scan_every_m``), integrated at
-    the estimated poses."""
-    return GRIDS.get_or_make((traversal, frame), lambda: _make_grid(traversal, opaque, frame))
+def mapped_grid(traversal: Traversal, opaque: NDArray[np.bool_], frame: GridFrame, trajectory: Trajectory | None = None) -> Grid:
+    """The prior of a traversal on ``frame``, from :data:`GRIDS` or made: one scan per
+    ``scan_every_m`` of the true poses, integrated at the estimated poses. On a log workspace the
+    scans are the log's own (``trajectory``, the workspace's, with its scans; ``log_scan_map``),
+    elsewhere the lidar is cast on the prior-time opacity ``opaque`` (as it is on a log workspace
+    that keeps no scans)."""
+    if traversal.log_indices is not None and trajectory is None:
+        raise ValueError("a log traversal's prior needs the log's trajectory")
+    return GRIDS.get_or_make((traversal, frame), lambda: _make_grid(traversal, opaque, frame, trajectory))
 
 
-def _make_grid(traversal: Traversal, opaque: NDArray[np.bool_], frame: GridFrame) -> Grid:
+def _make_grid(traversal: Traversal, opaque: NDArray[np.bool_], frame: GridFrame, trajectory: Trajectory | None) -> Grid:
     config = traversal.config
     true = np.asarray(traversal.true_poses, dtype=np.float64)
     estimated = np.asarray(traversal.estimated_poses, dtype=np.float64)
@@ -150,7 +208,14 @@ def _make_grid(traversal: Traversal, opaque: NDArray[np.bool_], frame: GridFrame
     # A scan where the route has come another scan_every_m, and always at the start pose.
     keep = np.flatnonzero(np.diff(np.floor(along_m / config.scan_every_m), prepend=-1.0) > 0)
     keep = np.union1d(keep, [len(true) - 1])
-    scans = config.lidar.on_grid(opaque, frame).scan(true[keep])  # a beam that hit nothing reads the range
-    log_odds = integrate_scans(frame, estimated[keep], scans.range_m, config.lidar.beam_angles_rad(), config.lidar.range_m,
-                               config.scan_map)
-    return occupancy_grid(log_odds, frame, config.scan_map)
+    if traversal.log_indices is not None and trajectory is not None and trajectory.ranges_m is not None:
+        assert trajectory.beam_angles_rad is not None and trajectory.max_range_m is not None
+        scan_map = config.log_scan_map
+        ranges: NDArray[np.floating] = trajectory.ranges_m[np.asarray(traversal.log_indices)[keep]]
+        angles, max_range_m = trajectory.beam_angles_rad, trajectory.max_range_m
+    else:
+        scan_map = config.scan_map
+        ranges = config.lidar.on_grid(opaque, frame).scan(true[keep]).range_m  # a beam that hit nothing reads the range
+        angles, max_range_m = config.lidar.beam_angles_rad(), config.lidar.range_m
+    log_odds = integrate_scans(frame, estimated[keep], ranges, angles, max_range_m, scan_map)
+    return occupancy_grid(log_odds, frame, scan_map)

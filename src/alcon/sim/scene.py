@@ -17,6 +17,7 @@ would change.
 
 from __future__ import annotations
 
+import math
 from collections import OrderedDict
 from collections.abc import Callable, Hashable, Iterator
 from dataclasses import replace
@@ -42,8 +43,6 @@ A benchmark job needs one field, its episode's: when it draws the episode and ag
 planner's distance to goal. Another episode rarely has the same targets, so older fields are
 kept only while they are small (dozens of an apartment's), not at the cost of whole scenes."""
 
-GOAL_FIELD_LIMIT_M: float = 250.0
-"""Geodesic search radius around goals: max start distance plus the path budget, with margin."""
 
 
 K = TypeVar("K", bound=Hashable)
@@ -183,7 +182,7 @@ class GroundTruth:
         self.object_id: NDArray[np.signedinteger[Any]] = _narrow_ids(workspace.object_id_map())
         """Per-cell object id, -1 for none (int16 while the ids fit)."""
         self._regions: dict[int, NDArray[np.int64]] = {}
-        self._goal_fields: ByteLru[tuple[int, ...], GeodesicField] = ByteLru(GOAL_FIELD_CACHE_BYTES, array_bytes)
+        self._goal_fields: ByteLru[tuple[tuple[int, ...], float], GeodesicField] = ByteLru(GOAL_FIELD_CACHE_BYTES, array_bytes)
         self._object_cells: dict[int, NDArray[np.int64]] = {}
         self._graph: GridGraph | None = None
 
@@ -274,20 +273,22 @@ class GroundTruth:
             seen[part] = pairs.reshape(len(part), len(rim)).any(axis=1)
         return seen
 
-    def goal_field(self, object_ids: list[int]) -> GeodesicField:
-        """Geodesic distance to the nearest success region of any of ``object_ids`` (cached).
+    def goal_field(self, object_ids: list[int], limit_m: float = math.inf) -> GeodesicField:
+        """Geodesic distance to the nearest success region of any of ``object_ids`` (cached), up to
+        ``limit_m`` (an episode's :attr:`~alcon.sim.episodes.EpisodeConfig.goal_reach_m`: farther
+        cells are inf).
 
         The same field gives the start's l when an episode is sampled and every planner's final
         distance to goal; on a building floor it is the costliest single computation.
         """
-        key = tuple(sorted(object_ids))
+        ids = tuple(sorted(object_ids))
 
         def make() -> GeodesicField:
-            regions = [self.success_region(i) for i in key]
+            regions = [self.success_region(i) for i in ids]
             sources = np.concatenate(regions) if regions else np.zeros((0, 2), np.int64)
-            return self.graph.field(sources, limit_m=GOAL_FIELD_LIMIT_M)
+            return self.graph.field(sources, limit_m=limit_m)
 
-        return self._goal_fields.get_or_make(key, make)
+        return self._goal_fields.get_or_make((ids, limit_m), make)
 
     def recognises(self, world_xy: ArrayLike, yaw_rad: float, object_ids: NDArray[np.int64]) -> bool:
         """Whether a robot at ``world_xy`` facing ``yaw_rad`` sees a cell of any of ``object_ids``
@@ -373,9 +374,9 @@ class Scene:
         """The object's success region, in cells of the true map (:meth:`GroundTruth.success_region`)."""
         return self.truth.success_region(object_id)
 
-    def goal_field(self, object_ids: list[int]) -> GeodesicField:
+    def goal_field(self, object_ids: list[int], limit_m: float = math.inf) -> GeodesicField:
         """The ground-truth goal field, on the true map (:meth:`GroundTruth.goal_field`)."""
-        return self.truth.goal_field(object_ids)
+        return self.truth.goal_field(object_ids, limit_m)
 
     def truth_cell(self, cells: ArrayLike) -> NDArray[np.int64]:
         """The true map's cell holding the centre of each planning cell (``(..., 2)``)."""
@@ -384,10 +385,10 @@ class Scene:
             return rc
         return self.truth.grid.world_to_cell(self.grid.cell_to_world(rc))
 
-    def goal_distance_m(self, object_ids: list[int]) -> NDArray[np.float64]:
+    def goal_distance_m(self, object_ids: list[int], limit_m: float = math.inf) -> NDArray[np.float64]:
         """Per planning cell, the least ground-truth distance to goal over the true cells it overlaps
-        (at the same resolution, the goal field itself)."""
-        field = self.goal_field(object_ids).distance_m
+        (at the same resolution, the goal field itself), up to ``limit_m``."""
+        field = self.goal_field(object_ids, limit_m).distance_m
         if self.same_grid:
             return field
         truth = self.truth.grid.frame

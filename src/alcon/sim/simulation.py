@@ -91,7 +91,7 @@ class Simulation:
         """Ground-truth geodesic distance to the nearest success region (0 after success)."""
         if self.success:
             return 0.0
-        return float(self.scene.goal_distance_m(self.spec.object_ids)[self.cell])
+        return float(self.scene.goal_distance_m(self.spec.object_ids, self.config.goal_reach_m)[self.cell])
 
     def scan(self) -> None:
         """The 360 degree scan: ``scan_views`` evenly spaced views from the current heading."""
