@@ -324,31 +324,39 @@ def _log_episode(scene: Scene, config: EpisodeConfig, episode: int, seed: int) -
     radius_m = scene.robot.recognition_radius_m
     near = np.array([o.id for o in ws.objects if float(o.distance_m(poses[:, :2]).min()) <= radius_m], dtype=np.int64)
     order = [int(oid) for oid in rng.permutation(near)]
-    chosen: list[tuple[int, int]] = []  # (object, PVP pose index), candidate 0 first
-    start = -1
-    for pos, oid in enumerate(order):
-        pvp_ok = seen_from(oid)
-        if not pvp_ok.any():
-            continue
-        d = scene.goal_field([oid]).at(at_start)
-        start_ok = standable & (d >= config.min_start_distance_m) & (d <= config.max_start_distance_m)
-        pair = _log_pair(along_m, pvp_ok, start_ok, travel_m, route.travel_min_m, route.travel_max_m, rng)
-        if pair is None:
-            continue
-        chosen, start = [(oid, pair[0])], pair[1]
-        # Further candidates: seen from a pose before candidate 0's PVP, no nearer the start than allowed
-        for other in order[pos + 1 :]:
+
+    def candidates(within_range: bool) -> tuple[list[tuple[int, int]], int] | None:
+        """(object, PVP pose index) of each candidate, candidate 0 first, and the start pose index."""
+        for oid in order:
+            pvp_ok = seen_from(oid)
+            if not pvp_ok.any():
+                continue
+            d = scene.goal_field([oid], config.goal_reach_m).at(at_start)
+            start_ok = standable & (d >= config.min_start_distance_m) & (d <= config.max_start_distance_m)
+            pair = _log_pair(along_m, pvp_ok, start_ok, travel_m, route.travel_min_m, route.travel_max_m, within_range, rng)
+            if pair is None:
+                continue
+            chosen, start = [(oid, pair[0])], pair[1]
+            # Further candidates: seen from a pose before candidate 0's PVP, no nearer the start than allowed
+            for other in order:
+                if len(chosen) == config.n_targets:
+                    break
+                if other == oid:
+                    continue
+                before = seen_from(other)
+                before[pair[0] :] = False
+                if before.any() and scene.goal_field([other], config.goal_reach_m).at(at_start[start]) >= config.min_start_distance_m:
+                    ids = np.flatnonzero(before)
+                    chosen.append((other, int(ids[rng.integers(len(ids))])))
             if len(chosen) == config.n_targets:
-                break
-            before = seen_from(other)
-            before[pair[0] :] = False
-            if before.any() and scene.goal_field([other]).at(at_start[start]) >= config.min_start_distance_m:
-                ids = np.flatnonzero(before)
-                chosen.append((other, int(ids[rng.integers(len(ids))])))
-        if len(chosen) == config.n_targets:
-            break
-    else:
+                return chosen, start
         return None
+
+    # A travel within the range where the log has one for some target, else as near it as the log allows
+    found = candidates(True) or candidates(False)
+    if found is None:
+        return None
+    chosen, start = found
     traversal = draw_log_traversal(ws.trajectory, [i for _, i in chosen], start, config.mapped, rng)
     targets = []
     for (oid, i), k_m, pred in zip(chosen, traversal.k_m, traversal.predictions_xy, strict=True):
@@ -358,35 +366,33 @@ def _log_episode(scene: Scene, config: EpisodeConfig, episode: int, seed: int) -
         obj = ws.objects[oid]
         targets.append(TargetSpec(oid, obj.label, obj.center_xy, obj.size_xy, (int(cells[i, 0]), int(cells[i, 1])),
                                   (float(pvp_xy[0]), float(pvp_xy[1])), k_m, (float(told[0]), float(told[1])), 0.0, failed))
-    object_ids = [oid for oid, _ in chosen]
+    shortest_m = float(scene.goal_field([oid for oid, _ in chosen], config.goal_reach_m).at(at_start[start]))
     start_xy = frame.cell_to_world(cells[start])
     return EpisodeSpec(
         episode, seed, ws.name, (int(cells[start, 0]), int(cells[start, 1])), (float(start_xy[0]), float(start_xy[1])),
-        float(wrap_rad(poses[start, 2])), tuple(targets), float(scene.goal_field(object_ids).at(at_start[start])), traversal,
+        float(wrap_rad(poses[start, 2])), tuple(targets), shortest_m, traversal,
     )
 
 
 def _log_pair(
     along_m: NDArray[np.float64], pvp_ok: NDArray[np.bool_], start_ok: NDArray[np.bool_], travel_m: float,
-    travel_min_m: float, travel_max_m: float, rng: np.random.Generator,
+    travel_min_m: float, travel_max_m: float, within_range: bool, rng: np.random.Generator,
 ) -> tuple[int, int] | None:
-    """A PVP pose and a later start pose (log indices), or None: the PVP uniform among those with a
-    start after them within the travel range, else (the log allows none) among those with any
-    start after them; then the start whose travel from it is nearest ``travel_m``."""
+    """A PVP pose and a later start pose (log indices, ``along_m`` the distance along the log to
+    each), or None: the PVP uniform among those with a start after them within the travel range
+    (``within_range``) or at any travel, then the start among those whose travel from it is nearest
+    ``travel_m``."""
     n = len(along_m)
-    idx = np.arange(n)
-    # starts after pose i within the range are the window [lo, hi) of the (nondecreasing) distance
-    lo = np.maximum(np.searchsorted(along_m, along_m + travel_min_m, side="left"), idx + 1)
-    hi = np.searchsorted(along_m, along_m + travel_max_m, side="right")
+    lo, hi = np.arange(1, n + 1), np.full(n, n)  # the starts after pose i are the poses [lo, hi)
+    if within_range:  # a window, the distance along the log being nondecreasing
+        lo = np.maximum(np.searchsorted(along_m, along_m + travel_min_m, side="left"), lo)
+        hi = np.searchsorted(along_m, along_m + travel_max_m, side="right")
     count = np.concatenate([[0], np.cumsum(start_ok)])
-    in_range = pvp_ok & (hi > lo) & (count[np.maximum(hi, lo)] > count[lo])
-    later = pvp_ok & (count[n] > count[np.minimum(idx + 1, n)])
-    pick = in_range if in_range.any() else later
-    if not pick.any():
+    pick = np.flatnonzero(pvp_ok & (hi > lo) & (count[np.maximum(hi, lo)] > count[lo]))
+    if len(pick) == 0:
         return None
-    candidates = np.flatnonzero(pick)
-    i = int(candidates[rng.integers(len(candidates))])
-    window = slice(int(lo[i]), int(hi[i])) if in_range.any() else slice(i + 1, n)
+    i = int(pick[rng.integers(len(pick))])
+    window = slice(int(lo[i]), int(hi[i]))
     starts = np.flatnonzero(start_ok[window]) + window.start
     j = int(starts[np.argmin(np.abs(along_m[starts] - along_m[i] - travel_m))])
     return i, j

@@ -1,13 +1,13 @@
 """Mapped priors: the map a SLAM front-end builds along a drifting earlier route (SPEC §4.1).
 
 The earlier traversal (:mod:`alcon.sim.route`) passes every candidate's PVP, the first drawn last,
-travels L metres and ends at the episode's start. On a log workspace (SPEC §4.3) it is a stretch
-of the log's own trajectory (:func:`draw_log_traversal`), and the prior integrates the log's real
-scans instead of casting the lidar. Its odometry estimate (:mod:`alcon.sim.odometry`)
+travels L metres and ends at the episode's start. Its odometry estimate (:mod:`alcon.sim.odometry`)
 is anchored at the true start pose. A 360° lidar (:mod:`alcon.sim.lidar`) is cast on the
 prior-time world at the *true* poses, and its scans are integrated as log-odds occupancy
 (:mod:`alcon.world.scan_map`) at the *estimated* poses: the prior is exact where the robot stands
-and increasingly bent, stretched and doubled farther back along the route.
+and increasingly bent, stretched and doubled farther back along the route. On a log workspace
+(SPEC §4.3) the traversal is a stretch of the log's own trajectory (:func:`draw_log_traversal`),
+and the scans integrated are the log's real ones.
 
 The planner is told each candidate's estimated PVP pose and K = √(5.991·λ_max(Σ)) of the
 propagated relative-pose covariance from that PVP to the start. K is an honest 95% radius, not a
@@ -183,10 +183,15 @@ def _as_poses(poses: NDArray[np.float64]) -> Poses:
     return tuple((float(x), float(y), float(t)) for x, y, t in poses)
 
 
+HIT_DEPTH_CELLS: float = 1e-4
+"""[ours] How far (cells) a simulated hit is carried into the opaque cell its beam entered, so that
+the integrator credits that cell: far above rounding (1e-13 cells), far below a cell."""
+
 GRID_CACHE_BYTES: int = 64 * 2**20
 """Bytes of mapped prior grids a process keeps (:data:`GRIDS`), least recently used dropped first."""
 GRIDS: ByteLru[tuple[Traversal, GridFrame], Grid] = ByteLru(GRID_CACHE_BYTES, lambda grid: int(grid.cells.nbytes))
-"""The process's mapped prior grids by traversal and frame: an episode's planners share one."""
+"""The process's mapped prior grids by traversal and frame: an episode's planners share one (a
+traversal belongs to one workspace; a log's names its scans by index)."""
 
 
 def mapped_grid(traversal: Traversal, opaque: NDArray[np.bool_], frame: GridFrame, trajectory: Trajectory | None = None) -> Grid:
@@ -215,7 +220,11 @@ def _make_grid(traversal: Traversal, opaque: NDArray[np.bool_], frame: GridFrame
         angles, max_range_m = trajectory.beam_angles_rad, trajectory.max_range_m
     else:
         scan_map = config.scan_map
-        ranges = config.lidar.on_grid(opaque, frame).scan(true[keep]).range_m  # a beam that hit nothing reads the range
+        scans = config.lidar.on_grid(opaque, frame).scan(true[keep])  # a beam that hit nothing reads the range
+        # The lidar measures to the edge where a beam enters an opaque cell, and the integrator
+        # credits the cell holding a beam's end: on the edge, rounding picks the free cell before it
+        # on about half the sides, a wall a cell thick into free space even at the true pose.
+        ranges = np.where(scans.hit, scans.range_m + HIT_DEPTH_CELLS * frame.resolution_m, scans.range_m)
         angles, max_range_m = config.lidar.beam_angles_rad(), config.lidar.range_m
     log_odds = integrate_scans(frame, estimated[keep], ranges, angles, max_range_m, scan_map)
     return occupancy_grid(log_odds, frame, scan_map)
