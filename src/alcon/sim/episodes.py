@@ -113,7 +113,8 @@ class TargetSpec:
     pvp_cell: tuple[int, int]
     """The planning cell holding the true previously visited viewpoint."""
     pvp_xy: tuple[float, float]
-    """The true PVP (m): the centre of a success-region cell of the true map."""
+    """The true PVP (m): the centre of a success-region cell of the true map (on a log workspace under
+    the mapped prior, the logged pose there)."""
     k_m: float
     """Prior uncertainty radius."""
     pred_xy: tuple[float, float]
