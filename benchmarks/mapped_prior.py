@@ -107,11 +107,16 @@ def _redraw_s(scene: Scene, spec: EpisodeSpec, config: EpisodeConfig) -> tuple[f
 
 
 def measure(run: RunConfig, episode: int) -> Measured | None:
+    t0, c0 = time.perf_counter(), time.process_time()
     spec = episode_spec(run, episode)
+    spec_s, spec_cpu_s = time.perf_counter() - t0, time.process_time() - c0
     if spec is None or spec.traversal is None:
         return None
     scene = scene_for(spec.workspace, run.furnish_seed, run.robot)
-    draw_s, draw_cpu_s = _redraw_s(scene, spec, run.episode)
+    if scene.workspace.trajectory is None:
+        draw_s, draw_cpu_s = _redraw_s(scene, spec, run.episode)
+    else:  # a log episode draws its targets, PVPs and start from the prior stream too: time the whole draw
+        draw_s, draw_cpu_s = spec_s, spec_cpu_s
     t0, c0 = time.perf_counter(), time.process_time()
     spec.prior(scene).grid  # noqa: B018 - made on first access, the cost a planner's first decision pays
     grid_s, grid_cpu_s = time.perf_counter() - t0, time.process_time() - c0
