@@ -37,6 +37,8 @@ class WorldObject:
     """Id of the room it belongs to, if any."""
     solid: bool = True
     """Whether its footprint is an obstacle in the grid."""
+    present: bool = True
+    """False once a changed world removed it (SPEC §4.2): it keeps its id but owns no cells."""
 
     @property
     def bounds_xy(self) -> tuple[float, float, float, float]:
@@ -88,8 +90,10 @@ class Workspace:
         return self.rooms[room_id - 1].type
 
     def object_cells(self, obj: WorldObject) -> NDArray[np.int64]:
-        """``(n, 2)`` cells whose centres lie in the object's box (at least the centre cell)."""
+        """``(n, 2)`` cells whose centres lie in the object's box (at least the centre cell; none once removed)."""
         frame = self.grid.frame
+        if not obj.present:
+            return np.zeros((0, 2), np.int64)
         x0, y0, x1, y1 = obj.bounds_xy
         (r0, c0), (r1, c1) = frame.world_to_cell([[x0, y0], [x1, y1]])
         rows, cols = np.mgrid[r0 : r1 + 1, c0 : c1 + 1]
