@@ -185,6 +185,7 @@ def test_workspace_sets_are_folders_or_procedural() -> None:
     assert workspace_set("/work/shared/data/workspaces/apartments/r2v_0001.yaml") == "apartments"
     assert workspace_set("../data/buildings/willow_full.yaml") == "buildings"
     assert workspace_set("procedural:12") == "procedural"
+    assert workspace_set("procedural-building:12") == "procedural-building"
     assert workspace_set("plan.yaml") == "."
 
 

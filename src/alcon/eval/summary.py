@@ -10,8 +10,8 @@ writes it: SPEC §13's keys plus ``n_targets``, ``rf_decisions``, ``furnish``, `
 - ``decided_in_phase1``: how many episodes every planner of the run recognised the target in within
   the first S = ``rf_decisions`` decisions (:func:`decided_in_phase1`), and ``phase2``: the planner
   and pair blocks of the other episodes;
-- ``sets``: the same per workspace set (:func:`workspace_set`: the folder of a map YAML, or
-  ``procedural``), each with its own phase-1 count and phase-2 block.
+- ``sets``: the same per workspace set (:func:`workspace_set`: the folder of a map YAML,
+  ``procedural`` or ``procedural-building``), each with its own phase-1 count and phase-2 block.
 
 A pair is a record ``{"a", "b", "delta_spl", "ci95", "n"}`` in the list ``paired``: ``delta_spl`` is
 the mean of SPL(a) − SPL(b). Planner names may hold any character (``alcon:linear``, ``oracle-map``),
@@ -32,6 +32,7 @@ import numpy as np
 
 from alcon.eval.metrics import bootstrap_ci, paired_delta
 from alcon.eval.rows import EpisodeRow
+from alcon.world.catalog import PROCEDURAL_BUILDING_PREFIX
 
 
 class Budget(TypedDict):
@@ -151,10 +152,13 @@ PROCEDURAL_SET = "procedural"
 
 
 def workspace_set(workspace: str) -> str:
-    """The set of a row's workspace: ``procedural`` for ``procedural:<seed>``, else the name of the
-    map YAML's folder (``apartments`` for ``…/apartments/r2v_….yaml``; ``.`` for a bare file name)."""
+    """The set of a row's workspace: ``procedural`` for ``procedural:<seed>``, ``procedural-building``
+    for ``procedural-building:<seed>``, else the name of the map YAML's folder (``apartments`` for
+    ``…/apartments/r2v_….yaml``; ``.`` for a bare file name)."""
     if workspace.startswith(f"{PROCEDURAL_SET}:"):
         return PROCEDURAL_SET
+    if workspace.startswith(PROCEDURAL_BUILDING_PREFIX):
+        return PROCEDURAL_BUILDING_PREFIX.rstrip(":")
     return PurePath(workspace).parent.name or "."
 
 

@@ -39,7 +39,7 @@ from PIL import Image
 
 from alcon._io import atomic_write_bytes
 from alcon.errors import AlconError
-from alcon.world.catalog import PROCEDURAL_PREFIX, open_workspace
+from alcon.world.catalog import PROCEDURAL_BUILDING_PREFIX, is_generated, open_workspace
 from alcon.world.grid import FREE, OCCUPIED, UNKNOWN, Grid
 from alcon.world.map_io import MODES, RosMap, read_ros_map, rosmap_to_grid, write_ros_map
 from alcon.world.resample import PLANNING_RESOLUTION_M, resample_grid
@@ -194,7 +194,8 @@ def map_info(
     name: str, resolution: float | None = None, furnish_seed: int | None = None,
     planning_resolution_m: float = PLANNING_RESOLUTION_M,
 ) -> dict[str, Any]:
-    """Facts about a workspace (map YAML with its semantics, ``procedural:<seed>``) or a plain image.
+    """Facts about a workspace (map YAML with its semantics, a generated ``procedural:<seed>`` or
+    ``procedural-building:<seed>``) or a plain image.
 
     ``furnish_seed`` adds the benchmark's furniture to a real map first (None: the map as stored).
     ``planning`` holds the areas on the planning grid of ``planning_resolution_m`` cells, the grid
@@ -203,9 +204,9 @@ def map_info(
     if not np.isfinite(planning_resolution_m) or planning_resolution_m <= 0:
         raise AlconError(f"--planning-resolution must be > 0, got {planning_resolution_m}")
     furnished = False
-    if name.startswith(PROCEDURAL_PREFIX):
+    if is_generated(name):
         ws = open_workspace(name)
-        source = "procedural home"
+        source = "procedural office floor" if name.startswith(PROCEDURAL_BUILDING_PREFIX) else "procedural home"
     else:
         path = Path(name)
         if _kind(path) == "image":
