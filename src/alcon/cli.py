@@ -39,6 +39,9 @@ def _protocol_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--prior", choices=PRIOR_MODELS, default=d.prior_model,
                    help=f"drift model of the prior map: rigid (the paper table's) or mapped (a SLAM map built along a "
                         f"drifting route; K from its covariance) (default {d.prior_model})")
+    p.add_argument("--change-rate", type=float, default=d.change.rate, metavar="P",
+                   help=f"how much the world changed since the prior: the probability that a door closes, the share "
+                        f"of furniture moved or removed and that a candidate is sealed off (default {d.change.rate:g})")
     p.add_argument("--robot-radius", type=float, default=RobotModel().radius_m, metavar="M",
                    help=f"the robot disc's radius (m; default {RobotModel().radius_m:g}): the clearance of every path")
     p.add_argument("--no-furnish", action="store_true", help="do not add furniture to real maps")
@@ -49,21 +52,41 @@ def _protocol(args: argparse.Namespace):  # -> tuple[EpisodeConfig, int | None, 
     from alcon.sim.episodes import EpisodeConfig
     from alcon.sim.robot import RobotModel
     from alcon.world.catalog import DEFAULT_FURNISH_SEED
+    from alcon.world.change import ChangeConfig
 
     try:
         episode = EpisodeConfig(k_min_m=args.k_min, k_max_m=args.k_max, prior_failure_rate=args.prior_failure_rate,
-                                n_targets=args.targets, prior_model=args.prior)
+                                n_targets=args.targets, prior_model=args.prior, change=ChangeConfig(rate=args.change_rate))
         robot = RobotModel(radius_m=args.robot_radius)
     except ValueError as err:
         raise AlconError(str(err)) from None
     return episode, None if args.no_furnish else DEFAULT_FURNISH_SEED, robot
 
 
+def _plugin_option(p: argparse.ArgumentParser) -> None:
+    """``--planner-module``: planners from outside the package (docs/planners.md)."""
+    p.add_argument("--planner-module", action="append", default=[], metavar="FILE.py|MODULE",
+                   help="a Python file or importable module whose Planner subclasses join the planners under their "
+                        "names (repeatable; installed packages' alcon.planners entry points are found by name)")
+
+
+def _plugins(args: argparse.Namespace) -> tuple[str, ...]:
+    """Register the ``--planner-module`` modules here; their sources, for the run's config (its workers)."""
+    from alcon.planners.registry import plugin_source, register_module
+
+    sources = tuple(dict.fromkeys(plugin_source(m) for m in args.planner_module))
+    for source in sources:
+        register_module(source)
+    return sources
+
+
 def _run_options(p: argparse.ArgumentParser, planners: str, out: str) -> None:
     """The options shared by ``benchmark`` and ``study``."""
     p.add_argument("--workspaces", nargs="+", metavar="PATH", default=None,
-                   help=f"map YAML files or folders of them (default: {DEFAULT_PROCEDURAL_HOMES} procedural homes)")
+                   help=f"map YAML files or folders of them, or procedural:<seed> and procedural-building:<seed> names "
+                        f"(default: {DEFAULT_PROCEDURAL_HOMES} procedural homes)")
     p.add_argument("--planners", default=planners, help=f"comma-separated planner names (default: {planners})")
+    _plugin_option(p)
     p.add_argument("--episodes", type=int, default=DEFAULT_EPISODES, help="number of episodes, each run by every planner")
     p.add_argument("--seed", type=int, default=0, help="benchmark seed: same seed, same episodes")
     _protocol_options(p)
@@ -95,17 +118,18 @@ def _benchmark_config(args: argparse.Namespace):  # -> alcon.eval.benchmark.Benc
         raise AlconError(f"--episodes must be >= 1, got {args.episodes}")
     if args.workers < 1:
         raise AlconError(f"--workers must be >= 1, got {args.workers}")
+    plugins = _plugins(args)
     planners = parse_planners(args.planners)
     if args.workspaces:
-        from alcon.world.loader import find_workspaces
+        from alcon.world.catalog import workspace_names
 
-        names = tuple(str(p) for p in find_workspaces(args.workspaces))
+        names = tuple(workspace_names(args.workspaces))
     else:
         names = tuple(procedural_names(DEFAULT_PROCEDURAL_HOMES))
     episode, furnish_seed, robot = _protocol(args)
     _check_workspaces(names)
     return BenchmarkConfig(
-        run=RunConfig(names, args.seed, episode, furnish_seed, robot), planners=planners, episodes=args.episodes,
+        run=RunConfig(names, args.seed, episode, furnish_seed, robot, plugins), planners=planners, episodes=args.episodes,
         out=args.out, backend=args.backend, workers=args.workers, resume=args.resume,
         ray_address=args.address, progress=not args.quiet,
     )
@@ -267,6 +291,7 @@ def _add_train(sub: argparse._SubParsersAction) -> None:
 def _episode_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seed", type=int, default=0, help="benchmark seed: the episode is drawn from the stream [seed, episode]")
     p.add_argument("--episode", type=int, default=0, metavar="I", help="episode index within the run (default 0)")
+    _plugin_option(p)
     _protocol_options(p)
 
 
@@ -283,6 +308,9 @@ def _add_render(sub: argparse._SubParsersAction) -> None:
                    help="output file: .gif (one frame per decision) or .png (final frame)")
     _episode_options(p)
     p.add_argument("--size", type=int, default=800, metavar="PX", help="longer side of the map area in pixels (default 800)")
+    p.add_argument("--overlay-prior", action="store_true",
+                   help="draw the prior map's walls over the true map's (the bend and doubled walls of a drift) and a mapped "
+                        "prior's earlier route, true and estimated, instead of the internal map")
     p.set_defaults(func=_render)
 
 
@@ -293,7 +321,7 @@ def _episode_run(args: argparse.Namespace, workspace: str):  # -> alcon.eval.run
     if args.episode < 0:
         raise AlconError(f"--episode must be >= 0, got {args.episode}")
     episode, furnish_seed, robot = _protocol(args)
-    return RunConfig((workspace,), args.seed, episode, furnish_seed, robot)
+    return RunConfig((workspace,), args.seed, episode, furnish_seed, robot, _plugins(args))
 
 
 def _render(args: argparse.Namespace) -> int:
@@ -301,6 +329,7 @@ def _render(args: argparse.Namespace) -> int:
     from alcon.planners.registry import parse_planners
     from alcon.viz.render import render_episode
 
+    _plugins(args)  # before the name is checked
     names = parse_planners(args.planner)
     if len(names) != 1:
         raise AlconError(f"--planner takes one planner name, got {args.planner!r}")
@@ -312,7 +341,7 @@ def _render(args: argparse.Namespace) -> int:
     spec = episode_spec(config, args.episode)
     if spec is None:
         raise AlconError("no solvable episode (start and target) on this workspace", source=args.workspace)
-    result = render_episode(config, spec, planner, args.out, max_px=args.size)
+    result = render_episode(config, spec, planner, args.out, max_px=args.size, overlay_prior=args.overlay_prior)
     row = result.row
     print(
         f"{planner}: {'success' if row.success else 'failure'}, SPL {row.spl:.3f}, path {row.path_m:.1f} m "

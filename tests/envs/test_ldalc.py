@@ -293,18 +293,18 @@ def test_rf_warmup_takes_the_protocols_first_decisions():
 RUN = RunConfig(tuple(HOMES), seed=5)
 
 
-def benchmark_subgoals(planner: str, episode: int) -> tuple[object, list[Subgoal | None]]:
+def benchmark_subgoals(planner: str, episode: int, run: RunConfig = RUN) -> tuple[object, list[Subgoal | None]]:
     """The benchmark's row and the subgoals its planner chose after phase 1."""
     steps: list[Step] = []
-    row = run_episode(RUN, episode_spec(RUN, episode), planner, trace=steps.append)
+    row = run_episode(run, episode_spec(run, episode), planner, trace=steps.append)
     assert steps.pop().final
-    return row, [s.choice.subgoal for s in steps if s.choice is not None and s.decision.obs.decision >= RUN.episode.rf_decisions]
+    return row, [s.choice.subgoal for s in steps if s.choice is not None and s.decision.obs.decision >= run.episode.rf_decisions]
 
 
-def replay(goals: list[Subgoal | None], episode: int) -> tuple[int, bool, bool, dict]:
-    """Drive the env through benchmark episode ``episode`` with actions aimed at ``goals``."""
-    env = alcon_env.LdAlcEnv(RUN.workspaces, rf_warmup=True, score_map="none")
-    _obs, info = env.reset(options={"benchmark": (RUN, episode)})
+def replay(goals: list[Subgoal | None], episode: int, run: RunConfig = RUN, **env_kwargs) -> tuple[int, bool, bool, dict]:
+    """Drive the env through benchmark episode ``episode`` of ``run`` with actions aimed at ``goals``."""
+    env = alcon_env.LdAlcEnv(run.workspaces, rf_warmup=True, score_map="none", **env_kwargs)
+    _obs, info = env.reset(options={"benchmark": (run, episode)})
     assert info["decisions"] == 5
     steps = 0
     for goal in goals:
@@ -333,6 +333,38 @@ def test_the_env_replays_a_benchmark_episode(planner, episode):
     assert (info["path_m"], info["decisions"], int(info["success"])) == (row.path_m, row.decisions, row.success)
     assert terminated == bool(row.success) and truncated == (not row.success)
     assert (row.success, row.decisions) == {("rf", 4): (0, 19), ("rf", 1): (1, 16), ("nf", 1): (1, 14)}[(planner, episode)]
+
+
+MAPPED_RUN = RunConfig(tuple(HOMES), seed=5, episode=EpisodeConfig(prior_model="mapped"))
+
+
+def test_the_mapped_prior_env_resets_and_steps():
+    env = make(prior="mapped")
+    assert env.unwrapped.config == EpisodeConfig(prior_model="mapped")
+    obs, _ = env.reset(seed=3)
+    spec = env.unwrapped.episode_spec
+    assert spec.prior_model == "mapped" and spec.traversal is not None
+    assert obs["k"] == pytest.approx([t.k_m for t in spec.targets], abs=1e-5)  # the route's K, not a U[0.5, 6] draw
+    assert obs["pvp"] == pytest.approx(np.array(spec.traversal.predictions_xy).reshape(-1), abs=1e-4)
+    assert env.observation_space.contains(obs)
+    obs, _reward, terminated, truncated, info = env.step(np.array([0.2, -0.1], np.float32))
+    assert env.observation_space.contains(obs) and info["decisions"] == 1
+    # Each draw has its own route noise: two resets give two different drifts.
+    env.reset(seed=4)
+    assert env.unwrapped.episode_spec.traversal != spec.traversal
+    no_warnings(check_env, make(prior="mapped", window_cells=64).unwrapped)  # a reset seed gives one drift
+
+
+def test_the_mapped_prior_env_replays_a_benchmark_episode():
+    pytest.importorskip("torch", reason="alc needs the 'learn' extra")
+    row, goals = benchmark_subgoals("alc", 0, MAPPED_RUN)
+    rigid, _ = benchmark_subgoals("alc", 0)
+    assert (row.decisions, rigid.decisions) == (16, 17)  # alc reads the prior: the models' episodes differ
+    assert row.prior_model == "mapped" and row.travel_m is not None
+    steps, terminated, truncated, info = replay(goals, 0, MAPPED_RUN, prior="mapped")
+    assert steps == len(goals)
+    assert (info["path_m"], info["decisions"], int(info["success"])) == (row.path_m, row.decisions, row.success)
+    assert terminated == bool(row.success)
 
 
 def test_a_benchmark_seed_alone_uses_the_envs_workspaces_and_episode_config():

@@ -64,4 +64,5 @@ def test_the_table_is_what_sqlite_readers_see(tmp_path: Path, make_row: Callable
         "furnish_seed": None, "pvp_x": 3.5, "pvp_y": 4.5, "k_m": 1.0, "pred_x": 3.0, "pred_y": 4.0, "prior_failed": 0, "n_targets": 1,
         "shortest_m": 8.0, "path_m": 10.0, "success": 1, "spl": 0.8, "soft_spl": 0.8, "dtg_m": 0.0, "decisions": 7,
         "decision_ms_median": 1.5, "prior_model": "rigid", "travel_m": None, "pvp_error_m": 0.0,
+        "doors_closed": 0, "objects_moved": 0, "candidates_blocked": 0,
     }

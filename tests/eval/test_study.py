@@ -12,7 +12,7 @@ import pytest
 from alcon.eval.benchmark import BenchmarkConfig
 from alcon.eval.runner import RunConfig
 from alcon.eval.store import EpisodeStore
-from alcon.eval.study import drift, drift_bins, drift_pairs, k_sweep, prior_failure, prior_facts, w_alc_curves
+from alcon.eval.study import drift, drift_bins, drift_pairs, k_sweep, prior_facts, prior_failure, w_alc_curves
 from alcon.learning.calibration import Calibration, CalibrationBin
 from alcon.learning.fusion import RULES
 from alcon.sim.episodes import EpisodeConfig
@@ -144,9 +144,13 @@ def test_drift_pairs_are_mapped_minus_rigid_per_planner_on_common_episodes(make_
 
 
 def test_drift_bins_widen_the_k_range_to_every_rows_k(make_row) -> None:
-    rows = [make_row(k_m=k) for k in (0.7, 3.0, 11.5)]
-    assert drift_bins(EpisodeConfig(), rows) == ((0.5, 1.0), (1.0, 2.0), (2.0, 4.0), (4.0, 8.0), (8.0, 11.5))
+    rows = [make_row(k_m=k) for k in (0.7, 3.0, 11.2)]
+    # 11.2 m widens the top to 12 m: 0.5, 1, 2, 4, 8 and 12
+    assert drift_bins(EpisodeConfig(), rows) == ((0.5, 1.0), (1.0, 2.0), (2.0, 4.0), (4.0, 8.0), (8.0, 12.0))
     assert drift_bins(EpisodeConfig(), rows[:2]) == ((0.5, 1.0), (1.0, 2.0), (2.0, 4.0), (4.0, 6.0))
+    # 0.34 m widens the bottom to 0.3 m; the first bin 0.3–1 m is no sliver
+    assert drift_bins(EpisodeConfig(), [make_row(k_m=0.34)]) == ((0.3, 1.0), (1.0, 2.0), (2.0, 4.0), (4.0, 6.0))
+    assert drift_bins(EpisodeConfig(), []) == ((0.5, 1.0), (1.0, 2.0), (2.0, 4.0), (4.0, 6.0))
 
 
 def test_prior_facts_count_each_episode_once(make_row) -> None:
@@ -210,7 +214,7 @@ def test_drift_runs_both_models_on_the_same_episodes(tmp_path: Path) -> None:
         assert sum(c["n"] for c in cells) == 3
         line = next(x for x in text.splitlines() if x.startswith(f"| nf | {m} |"))
         assert line == f"| nf | {m} | " + " | ".join(
-            "–" if not c["n"] else f"{c['spl']:.3f} [{c['ci_lo']:.3f}, {c['ci_hi']:.3f}] (n={c['n']})" for c in cells) + " |"
+            "–" if not c["n"] else f"{c['spl']:.3f} [{c['ci_lo']:.3f}, {c['ci_hi']:.3f}] (n={int(c['n'])})" for c in cells) + " |"
     pytest.importorskip("matplotlib")
     assert (tmp_path / "d" / "spl_by_model.png").is_file() and "![spl_by_model.png](spl_by_model.png)" in text
     assert (tmp_path / "d" / "spl_vs_k_by_model.png").is_file()

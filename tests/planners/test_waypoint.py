@@ -248,6 +248,13 @@ def bad_cases() -> list[tuple[str, dict[str, object], str]]:
                                                           resolution=0.1, origin=(0.0, 0.0, 0.0))}, "not width x height"),
         ("detection without a label", {"detections": [ObjectDetection("", (1.0, 1.0), (0.2, 0.2))]}, "no label"),
         ("pose history outside", {"poses": [(2.0, 1.5, 0.0), (-1.0, 1.5, 0.0)]}, "entry 1"),
+        ("a path as the map", {"internal_map": "internal.yaml"},
+         r"^the internal map is a path \(internal\.yaml\), not an occupancy grid: read it with alcon\.read_ros_map$"),
+        ("float data", {"internal_map": SimpleNamespace(data=good.data / 100.0, resolution=0.1, origin=origin)},
+         r"data must be integer occupancy \(-1 unknown, 0\.\.100\), got float64: convert it first, e\.g\. np\.where\("),
+        ("yaw in degrees", {"pose": (2.05, 1.55, 90.0)}, r"^pose yaw 90 lies outside \[-2π, 2π\]: radians expected"),
+        ("history yaw in degrees", {"poses": [(2.0, 1.5, 0.0), (2.0, 1.5, -270.0)]}, r"^pose history entry 1 yaw -270 .*radians expected"),
+        ("yaw just past 2π", {"pose": (2.05, 1.55, 2 * math.pi + 1e-6)}, "radians expected"),
     ]
 
 
@@ -282,6 +289,35 @@ def test_k_below_zero_and_candidates_without_k_are_refused() -> None:
         wp.step(ros(corridor_cells()), ROBOT)
     wp.start(ros(corridor_cells()), [Candidate(4.5, 1.5, "refrigerator")], k_m=2.0)
     assert wp.step(ros(corridor_cells()), ROBOT).reason == "frontier"
+
+
+def test_candidates_must_be_a_list_of_candidates_and_the_line_says_how() -> None:
+    wp = WaypointPlanner("nf")
+    cases = [
+        ({"x": 4.5, "y": 1.5, "label": "refrigerator", "k_m": 1.0},
+         "candidates must be a list of Candidate, got a dict: pass [Candidate(**it)]"),
+        ("refrigerator", "candidates must be a list of Candidate, got a str: pass [Candidate(x, y, label, k_m), ...]"),
+        ((c for c in FRIDGE), "candidates must be a list of Candidate, got a generator: pass [Candidate(x, y, label, k_m), ...]"),
+        ([{"x": 4.5, "y": 1.5, "label": "refrigerator"}], "candidate 0 must be a Candidate, got dict: make it with Candidate(**it)"),
+    ]
+    for candidates, line in cases:
+        with pytest.raises(AlconError) as err:
+            wp.start(ros(corridor_cells()), candidates)  # type: ignore[arg-type]
+        assert str(err.value) == line
+    with pytest.raises(AlconError, match="read it with alcon.read_ros_map"):
+        wp.start("prior.yaml", FRIDGE)
+    wp.start(ros(corridor_cells()), FRIDGE[0])  # one Candidate alone is a list of one
+    wp.start(ros(corridor_cells()), tuple(FRIDGE))
+
+
+def test_yaws_of_at_most_two_pi_are_radians() -> None:
+    wp = started()
+    for yaw in (-2 * math.pi, 2 * math.pi, 5.0):
+        wp.observe((2.05, 1.55, yaw))
+    assert wp.step(ros(corridor_cells()), (2.05, 1.55, -2 * math.pi)).reason == "frontier"
+    with pytest.raises(AlconError) as err:
+        wp.observe((2.05, 1.55, 180.0))
+    assert str(err.value) == "pose yaw 180 lies outside [-2π, 2π]: radians expected (a heading in degrees? multiply by π/180)"
 
 
 def test_step_and_observe_before_start_are_refused() -> None:

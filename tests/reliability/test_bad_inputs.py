@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 import subprocess
 import sys
 import warnings
@@ -590,3 +591,63 @@ def test_resume_from_a_foreign_sqlite_db(capsys: pytest.CaptureFixture[str], tmp
     rc, _, err = run_cli(capsys, bench(good_map, out, "--resume"))
     assert_refused(rc, err, str(out / "episodes.sqlite"), "not an alcon episodes database", "missing column")
     assert not (out / "summary.json").exists()
+
+
+# --------------------------------------------------------------------------------------------------
+# (14) a planner module that is missing, broken or takes a shipped name; and the waypoint module's
+# maps, candidates and poses, refused with a line that names the fix (SPEC §14)
+
+
+@pytest.mark.parametrize(("text", "fragment"), [
+    (None, "no such planner module file"),
+    ("import numpy as np\nnp.nonexistent_function()\n", "the planner module does not import: AttributeError"),
+    ("from alcon.planners.geometric import RandomFrontier\n\n\nclass Mine(RandomFrontier):\n    name = 'rf'\n",
+     "planner class Mine is named 'rf', the name of a shipped planner"),
+], ids=["missing", "broken", "shipped name"])
+def test_bad_planner_module(capsys: pytest.CaptureFixture[str], tmp_path: Path, good_map: Path, text: str | None, fragment: str) -> None:
+    from alcon.planners import registry
+
+    module = tmp_path / "mine.py"
+    if text is not None:
+        module.write_text(text)
+    out = tmp_path / "out"
+    before = dict(registry.PLANNERS)
+    rc, _, err = run_cli(capsys, bench(good_map, out, "--planner-module", str(module)))
+    assert_refused(rc, err, str(module), fragment, out=out)
+    assert registry.PLANNERS == before
+
+
+def _waypoint_refusal(call: Any) -> str:
+    from alcon.errors import AlconError
+
+    with pytest.raises(AlconError) as err:
+        call()
+    assert "\n" not in str(err.value)
+    return str(err.value)
+
+
+def test_rosmap_of_float_data_is_refused_with_the_conversion() -> None:
+    from alcon.world.map_io import RosMap
+
+    line = _waypoint_refusal(lambda: RosMap(data=np.full((4, 4), 0.5), resolution=0.1, origin=(0.0, 0.0, 0.0)))
+    assert line.startswith("RosMap data must be int8 occupancy (-1 unknown, 0..100), got float64: convert it first, e.g. np.where(")
+
+
+def test_waypoint_module_refuses_what_is_not_a_map_a_candidate_list_or_radians(tmp_path: Path, good_map: Path) -> None:
+    from types import SimpleNamespace
+
+    from alcon import Candidate, WaypointPlanner, read_ros_map
+
+    prior = read_ros_map(good_map)
+    toilet = Candidate(x=4.5, y=4.5, label="toilet", k_m=1.0)
+    wp = WaypointPlanner("nf")
+    line = _waypoint_refusal(lambda: wp.start(str(good_map), [toilet]))
+    assert line == f"the prior map is a path ({good_map}), not an occupancy grid: read it with alcon.read_ros_map"
+    line = _waypoint_refusal(lambda: wp.start(prior, {"x": 4.5, "y": 4.5, "label": "toilet", "k_m": 1.0}))  # type: ignore[arg-type]
+    assert line == "candidates must be a list of Candidate, got a dict: pass [Candidate(**it)]"
+    floats = SimpleNamespace(data=prior.data / 100.0, resolution=prior.resolution, origin=prior.origin)
+    assert "got float64: convert it first" in _waypoint_refusal(lambda: wp.start(floats, [toilet]))
+    wp.start(prior, [toilet])
+    line = _waypoint_refusal(lambda: wp.step(prior, (4.5, 4.5, 90.0)))
+    assert line == "pose yaw 90 lies outside [-2π, 2π]: radians expected (a heading in degrees? multiply by π/180)"
+    assert wp.step(prior, (4.5, 4.5, math.pi / 2)).reason in ("frontier", "done")

@@ -240,3 +240,15 @@ def test_an_object_behind_a_wall_is_not_seen() -> None:
     pairs = hidden.truth.sensor.line_of_sight(np.repeat(room, len(closet), axis=0), np.tile(closet, (len(room), 1)))
     assert len(room) > 300 and not pairs.any()
     assert not hidden.truth.recognises(hidden.grid.cell_to_world((16, 18)), math.pi / 2, np.array([0]))
+
+
+def test_an_anchor_keeps_the_component_holding_it_not_the_largest() -> None:
+    cells = np.full((20, 40), OCCUPIED, np.uint8)
+    cells[1:19, 1:25] = FREE  # the large room: columns 1-24
+    cells[1:19, 27:39] = FREE  # a smaller one behind a two-cell wall: columns 27-38
+    ws = Workspace("two", Grid.from_cells(cells))
+    large, small = Scene(ws), Scene(ws, anchor_xy=(3.3, 1.0))  # column 33, row 10
+    assert large.traversable[10, 10] and not large.traversable[10, 33]
+    assert small.traversable[10, 33] and not small.traversable[10, 10]
+    assert small.truth.traversable[10, 33] and not small.truth.traversable[10, 10]
+    assert not Scene(ws, anchor_xy=(2.55, 1.0)).traversable.any()  # the anchor on the wall: no component

@@ -13,8 +13,11 @@ from alcon.errors import AlconError
 from alcon.eval.runner import RunConfig, episode_spec, run_episode, scene_for
 from alcon.planners.registry import PLANNER_NAMES
 from alcon.planning.decision import Decision
+from alcon.sim.episodes import EpisodeConfig
+from alcon.sim.prior import Prior
 from alcon.sim.simulation import Simulation
 from alcon.viz import render
+from alcon.world.grid import FREE, OCCUPIED, Grid
 
 HOME = "procedural:0"
 
@@ -153,3 +156,58 @@ def test_rendering_does_not_change_the_episode(episode, tmp_path, planner):
     result = render.render_episode(config, spec, planner, tmp_path / "ep.png")
     plain = run_episode(config, spec, planner)
     assert replace(result.row, decision_ms_median=0.0) == replace(plain, decision_ms_median=0.0)
+
+
+def test_overlay_draws_prior_walls_where_only_the_prior_has_them(episode):
+    """A hand-made prior: the truth moved 3 cells along +x. Where only the prior is occupied the
+    overlay shows PRIOR_WALL, where both are BOTH_WALL, where only the truth is TRUE_WALL."""
+    config, spec = episode
+    scene = scene_for(spec.workspace, config.furnish_seed, config.robot)
+    truth = scene.grid.cells == OCCUPIED
+    moved = np.full_like(scene.grid.cells, FREE)
+    moved[:, 3:] = scene.grid.cells[:, :-3]
+    prior = Prior(Grid(moved, scene.grid.frame), spec.prior(scene).predictions_xy, spec.prior(scene).k_m)
+    sim = Simulation(scene, spec, config.episode, np.random.default_rng(0))
+    sim.scan()
+    state = render.snapshot(sim, None, None)  # no frontiers: every cell shows the map layers
+    overlay = render.EpisodeCanvas(scene, spec, prior, "x", overlay_prior=True)._raster(state)
+    plain = render.EpisodeCanvas(scene, spec, prior, "x")._raster(state)
+    prior_wall = moved == OCCUPIED
+    assert (prior_wall & ~truth).any() and (prior_wall & truth).any() and (truth & ~prior_wall).any()
+    assert (overlay[prior_wall & ~truth] == render.PRIOR_WALL).all()
+    assert (overlay[prior_wall & truth] == render.BOTH_WALL).all()
+    assert (overlay[truth & ~prior_wall] == render.TRUE_WALL).all()
+    assert (overlay[~prior_wall & ~truth] != render.PRIOR_WALL).any(axis=-1).all()
+    # Without the overlay the prior's walls are not drawn, and the internal map is
+    assert not (plain == render.PRIOR_WALL).all(axis=-1).any()
+    assert (plain == render.KNOWN_FREE).all(axis=-1).any() and not (overlay == render.KNOWN_FREE).all(axis=-1).any()
+
+
+def test_cli_render_overlays_a_mapped_prior_and_its_routes(tmp_path, capsys):
+    pixels = {}
+    for prior in ("mapped", "rigid"):
+        out = tmp_path / f"{prior}.png"
+        argv = ["render", "--workspace", HOME, "--planner", "rf", "--seed", "0", "--prior", prior, "--overlay-prior", "--out", str(out)]
+        assert main(argv) == 0 and "rf:" in capsys.readouterr().out
+        with Image.open(out) as png:
+            pixels[prior] = np.asarray(png.convert("RGB")).reshape(-1, 3)
+
+    def count(prior, colour):
+        return int((pixels[prior] == colour).all(axis=1).sum())
+
+    swatch = 10 * 10  # each legend entry's square
+    for prior in ("mapped", "rigid"):
+        assert all(count(prior, c) > swatch for c in (render.PRIOR_WALL, render.BOTH_WALL, render.TRUE_WALL))
+    # Only a mapped prior has an earlier route: the rigid picture holds just the legend's swatch of it.
+    assert count("rigid", render.ROUTE_ESTIMATED) == swatch and count("mapped", render.ROUTE_ESTIMATED) > 5 * swatch
+
+
+def test_overlay_crop_holds_the_earlier_route():
+    mapped = RunConfig((HOME,), 0, EpisodeConfig(prior_model="mapped"))
+    spec = episode_spec(mapped, 0)
+    scene = scene_for(spec.workspace, mapped.furnish_seed, mapped.robot)
+    prior = spec.prior(scene)
+    r0, r1, c0, c1 = render.episode_crop(scene, spec, prior, [], overlay_prior=True)
+    for poses in (spec.traversal.true_poses, spec.traversal.estimated_poses):
+        cells = scene.grid.world_to_cell(np.array([p[:2] for p in poses]))
+        assert (cells[:, 0] >= r0).all() and (cells[:, 0] < r1).all() and (cells[:, 1] >= c0).all() and (cells[:, 1] < c1).all()

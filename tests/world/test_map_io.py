@@ -358,11 +358,11 @@ def test_write_refusals(tmp_path: Path) -> None:
 
 
 def test_rosmap_checks_its_fields() -> None:
-    with pytest.raises(ValueError):
+    with pytest.raises(AlconError, match="2-D"):
         RosMap(np.zeros(3, np.int8), 0.1, (0.0, 0.0, 0.0))
-    with pytest.raises(ValueError):
+    with pytest.raises(AlconError, match=r"fit int8 .*found 300\.\.300"):
         RosMap(np.array([[300]]), 0.1, (0.0, 0.0, 0.0))
-    with pytest.raises(ValueError):
+    with pytest.raises(AlconError, match="mode"):
         RosMap(np.zeros((1, 1), np.int8), 0.1, (0.0, 0.0, 0.0), mode="fancy")
     m = RosMap(np.array([[1, -1]]), 1, (0, 0, 0))
     assert m.data.dtype == np.int8 and m.resolution == 1.0 and m.origin == (0.0, 0.0, 0.0)

@@ -32,14 +32,14 @@ from alcon._extras import require
 from alcon.envs import APARTMENTS_ID, BUILDINGS_ID, ENV_ID, ENV_IDS, register_envs
 from alcon.errors import AlconError
 from alcon.eval.metrics import soft_spl, spl
-from alcon.eval.runner import SAMPLE_ATTEMPTS, RunConfig, episode_spec, scene_for
+from alcon.eval.runner import SAMPLE_ATTEMPTS, RunConfig, episode_simulation, episode_spec, scene_for
 from alcon.planners.episode import EpisodeStepper
 from alcon.planning.decision import Subgoal
-from alcon.sim.episodes import EpisodeConfig, EpisodeSpec, sample_episode
+from alcon.sim.episodes import EpisodeConfig, EpisodeSpec, PriorModel, sample_episode
 from alcon.sim.observation import Observation
 from alcon.sim.robot import RobotModel
 from alcon.sim.simulation import Simulation
-from alcon.world.catalog import DEFAULT_FURNISH_SEED, PROCEDURAL_PREFIX
+from alcon.world.catalog import DEFAULT_FURNISH_SEED, is_generated
 from alcon.world.grid import FREE, OCCUPIED, RESOLUTION_M, UNKNOWN
 
 try:
@@ -105,7 +105,7 @@ def resolve_workspaces(workspaces: str | Path | Sequence[str | Path] | None, sub
     names: list[str] = []
     files: list[str | Path] = []
     for w in workspaces:
-        if str(w).startswith(PROCEDURAL_PREFIX):
+        if is_generated(str(w)):
             names.append(str(w))
         else:
             files.append(w)
@@ -151,8 +151,8 @@ class LdAlcEnv(gym.Env[dict[str, Any], NDArray[np.float32]]):
     The robot starts somewhere in an indoor workspace (a procedural home, an apartment or a
     building floor). It must reach a place from which it recognises the target object seen from
     the PVP long ago: the target inside its 40°, 3.2 m view and within 1.6 m. It knows the PVP only
-    through a prior map that drifted: the predicted PVP lies within K metres of the true one (or
-    farther, on a catastrophic prior failure). It maps the world from scratch as it drives. Each
+    through a prior map that drifted: the predicted PVP lies within K metres of the true one (with
+    ``prior="mapped"``, 95% of the time; farther on a catastrophic prior failure). It maps the world from scratch as it drives. Each
     step is one subgoal decision of the benchmark's protocol, run by
     :class:`~alcon.planners.episode.EpisodeStepper`: the robot drives the Dijkstra path on its
     internal map to the subgoal (observing every 0.25 m) and on arrival faces the subgoal's
@@ -189,7 +189,9 @@ class LdAlcEnv(gym.Env[dict[str, Any], NDArray[np.float32]]):
       ``N = n_targets`` candidates, flattened ``(x_0, y_0, x_1, y_1, …)`` (m, map frame; it may
       lie outside the map).
     - ``"k"``: ``Box(k_min, k_max, (N,), float32)``: each candidate's prior uncertainty K (m).
-      On a catastrophic prior failure the planner is still told the drawn K (SPEC §4.7).
+      On a catastrophic prior failure the planner is still told the drawn K (SPEC §4.7). With
+      ``prior="mapped"`` K is the 95% radius of the earlier route's covariance and the box is
+      ``(0, B)``.
 
     ## Rewards
 
@@ -211,7 +213,9 @@ class LdAlcEnv(gym.Env[dict[str, Any], NDArray[np.float32]]):
     ``reset(seed=...)`` draws everything from ``self.np_random``: the workspace (uniformly from
     the env's list), the episode with :func:`alcon.sim.episodes.sample_episode` (target, PVP,
     start at 4-30 m geodesic from the success region, K ~ U[k_min, k_max], the prior's drift and
-    failure), then the simulator's stream and the planner stream. The robot does the
+    failure; with ``prior="mapped"`` the earlier route and its odometry noise, on a stream seeded
+    from ``self.np_random``, set the prior map, the prediction and K), then the simulator's stream
+    and the planner stream. The robot does the
     start-of-episode 360° scan. With ``rf_warmup=True`` the stepper's random-frontier planner
     takes the protocol's first S = 5 decisions on the planner stream (SPEC §4.9) before handing
     over; an episode that ends during them is redrawn. The TFP score map's noise is the planner
@@ -253,7 +257,10 @@ class LdAlcEnv(gym.Env[dict[str, Any], NDArray[np.float32]]):
     ``workspaces=`` (YAML files, folders of them, or ``procedural:<seed>`` names) overrides the
     list of any id. For the shared-data ids, a missing folder makes ``gymnasium.make`` raise
     :class:`~alcon.errors.AlconError`. Other keyword arguments: ``episode`` (an
-    :class:`EpisodeConfig`) or ``k_min``, ``k_max``, ``prior_failure_rate``, ``n_targets``;
+    :class:`EpisodeConfig`) or ``k_min``, ``k_max``, ``prior_failure_rate``, ``n_targets`` and
+    ``prior`` (:attr:`EpisodeConfig.prior_model`: ``"rigid"``, the truth moved as one block, the
+    default; or ``"mapped"``, the map a SLAM front-end built along a drifting earlier route, SPEC
+    §4.1), each overriding that field of ``episode``;
     ``window_cells``; ``action_scale_m``; ``progress_weight``; ``rf_warmup``; ``robot`` (a
     :class:`~alcon.sim.robot.RobotModel`: radius, camera, detector); ``furnish_seed``
     (furniture for real maps, as in the benchmark; None for none); ``score_map`` (``"auto"``,
@@ -273,6 +280,7 @@ class LdAlcEnv(gym.Env[dict[str, Any], NDArray[np.float32]]):
         k_max: float | None = None,
         prior_failure_rate: float | None = None,
         n_targets: int | None = None,
+        prior: PriorModel | None = None,
         window_cells: int = WINDOW_CELLS,
         action_scale_m: float | None = None,
         progress_weight: float = PROGRESS_WEIGHT,
@@ -296,7 +304,8 @@ class LdAlcEnv(gym.Env[dict[str, Any], NDArray[np.float32]]):
         config = episode if episode is not None else EpisodeConfig()
         overrides: dict[str, Any] = {
             k: v
-            for k, v in (("k_min_m", k_min), ("k_max_m", k_max), ("prior_failure_rate", prior_failure_rate), ("n_targets", n_targets))
+            for k, v in (("k_min_m", k_min), ("k_max_m", k_max), ("prior_failure_rate", prior_failure_rate), ("n_targets", n_targets),
+                         ("prior_model", prior))
             if v is not None
         }
         self.config: EpisodeConfig = replace(config, **overrides) if overrides else config
@@ -329,7 +338,7 @@ class LdAlcEnv(gym.Env[dict[str, Any], NDArray[np.float32]]):
                     dtype=np.float32,
                 ),
                 "pvp": spaces.Box(-MAX_COORD_M, MAX_COORD_M, shape=(2 * n,), dtype=np.float32),
-                "k": spaces.Box(self.config.k_min_m, self.config.k_max_m, shape=(n,), dtype=np.float32),
+                "k": spaces.Box(*self._k_bounds_m(), shape=(n,), dtype=np.float32),
             }
         )
         self.sim: Simulation | None = None
@@ -343,13 +352,23 @@ class LdAlcEnv(gym.Env[dict[str, Any], NDArray[np.float32]]):
         self._d: float = 0.0
         """True geodesic distance to the success region after the last step (m)."""
 
+    def _k_bounds_m(self) -> tuple[float, float]:
+        """Bounds of the ``k`` observation: the K range of the rigid model; a mapped K is a 95% radius
+        of the route's covariance, bounded only by ``MAX_COORD_M``."""
+        if self.config.prior_model == "mapped":
+            return 0.0, MAX_COORD_M
+        return self.config.k_min_m, self.config.k_max_m
+
     # ------------------------------------------------------------------ episode set-up
 
     def _draw_spec(self, workspace: str | None) -> EpisodeSpec:
         rng = self.np_random
         for _ in range(SAMPLE_ATTEMPTS):
             name = workspace if workspace is not None else self.workspaces[int(rng.integers(len(self.workspaces)))]
-            spec = sample_episode(scene_for(name, self.furnish_seed, self.robot), self.config, rng, episode=0, seed=0)
+            # A mapped prior draws its route and odometry noise from the stream [seed, episode, 3]: a
+            # seed of its own per draw, so that episodes do not share that noise (rigid draws stay as they were).
+            seed = int(rng.integers(2**63)) if self.config.prior_model == "mapped" else 0
+            spec = sample_episode(scene_for(name, self.furnish_seed, self.robot), self.config, rng, episode=0, seed=seed)
             if spec is not None:
                 return spec
         where = workspace if workspace is not None else f"{len(self.workspaces)} workspace(s)"
@@ -375,9 +394,8 @@ class LdAlcEnv(gym.Env[dict[str, Any], NDArray[np.float32]]):
 
     def _start(self, spec: EpisodeSpec, furnish_seed: int | None, sim_rng: np.random.Generator, planner_rng: np.random.Generator) -> None:
         """Set up the episode, do the start scan and, with ``rf_warmup``, phase 1."""
-        scene = scene_for(spec.workspace, furnish_seed, self.robot)
         self._spec = spec
-        self.sim = Simulation(scene, spec, self.config, sim_rng)
+        self.sim = episode_simulation(spec, self.config, furnish_seed, self.robot, sim_rng)
         self.stepper = EpisodeStepper(self.sim, planner_rng)
         self._d = float(spec.shortest_m)
         if self._score_mode == "tfp":

@@ -4,6 +4,9 @@ Work is split by episode: a job samples episode ``i`` once and runs every reques
 it. Jobs run serially, in a process pool or as Ray tasks; the main process is the only writer of
 ``episodes.sqlite`` and commits each job's rows as it finishes, so a killed run loses at most
 the jobs in flight, and ``--resume`` runs only the (episode, planner) pairs that are missing.
+The run's plugin modules (:attr:`RunConfig.plugins <alcon.eval.runner.RunConfig.plugins>`) travel
+with it: every job registers them before it builds a planner, so a spawned or Ray worker knows the
+planners the main process knows.
 
 Jobs go out grouped by workspace (:func:`group_by_workspace`), so that a worker's byte-bounded
 scene cache (:data:`alcon.eval.runner.SCENE_CACHE_BYTES`) meets one map many times in a row rather
@@ -38,7 +41,7 @@ from alcon.eval.runner import RunConfig, episode_spec, first_workspace, run_epis
 from alcon.eval.store import EpisodeStore
 from alcon.eval.summary import CalibrationInfo, Summary, SummaryHeader, build_summary
 from alcon.learning.calibration import CalibrationWarning, calibration_or_fallback
-from alcon.planners.registry import CALIBRATED, needs_truth
+from alcon.planners.registry import CALIBRATED, needs_truth, register_modules
 
 Job = tuple[int, tuple[str, ...]]
 
@@ -89,7 +92,9 @@ class RunTiming:
 
 
 def run_job(run: RunConfig, job: Job) -> tuple[int, list[EpisodeRow]]:
-    """Sample episode ``job[0]`` and run each planner of ``job[1]`` on it."""
+    """Sample episode ``job[0]`` and run each planner of ``job[1]`` on it, the run's plugin modules
+    registered first (in a worker, the first job imports them)."""
+    register_modules(run.plugins)
     episode, planners = job
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
@@ -129,6 +134,8 @@ def strict_json(value: object) -> object:
 def _fingerprint(config: BenchmarkConfig) -> str:
     """What must match for ``--resume`` to continue a run."""
     run = asdict(config.run)
+    if not run["plugins"]:
+        del run["plugins"]  # a run without plugins keeps the fingerprint it had before there were any
     return json.dumps({"run": run, "planners": config.planners, "episodes": config.episodes}, sort_keys=True)
 
 
@@ -195,6 +202,7 @@ def _backend(
 
 def run_benchmark(config: BenchmarkConfig) -> Summary:
     """Run (or resume) the benchmark, write its outputs, and return the summary."""
+    register_modules(config.run.plugins)
     out = ensure_writable_dir(config.out)
     db_path = out / "episodes.sqlite"
     if db_path.exists() and not config.resume:

@@ -15,7 +15,10 @@
 - **Finding the package.** Local workers run the driver's interpreter with its environment, so an
   installed or editable ``alcon`` imports there, and they start in the driver's working folder
   (relative workspace paths resolve as in the driver). A remote cluster needs ``alcon`` and the map
-  files installed on its nodes at the same paths.
+  files installed on its nodes at the same paths. The run's plugin modules travel in the
+  ``RunConfig`` and are imported by each worker's first task (:func:`~alcon.eval.benchmark.run_job`):
+  a file by its absolute path (on a remote cluster, at that path on every node), a
+  ``package.module`` by name (installed where the workers run).
 
 Needs the ``ray`` extra (``pip install 'alcon[ray]'``).
 """

@@ -84,6 +84,12 @@ class EpisodeRow:
     """L: the mapped prior's earlier route from the PVP to the start (m); None for ``rigid``."""
     pvp_error_m: float = 0.0
     """|predicted − true PVP| of the first candidate (m)."""
+    doors_closed: int = 0
+    """Doors closed since the prior, a seal's included (SPEC §4.2; 0 in the prior's world)."""
+    objects_moved: int = 0
+    """Objects moved or removed since the prior (SPEC §4.2)."""
+    candidates_blocked: int = 0
+    """Candidates sealed off (SPEC §4.2)."""
 
 
 def _sql_type(hint: Any) -> str:

@@ -21,11 +21,12 @@ from alcon.eval.rows import EpisodeRow
 from alcon.planners.base import Planner
 from alcon.planners.episode import Trace, run_protocol
 from alcon.planners.registry import PlannerSource, make_planner
+from alcon.sim.changed import changed_scene
 from alcon.sim.episodes import EpisodeConfig, EpisodeSpec, sample_episode
 from alcon.sim.robot import RobotModel
 from alcon.sim.scene import ByteLru, Scene
 from alcon.sim.simulation import Simulation
-from alcon.world.catalog import DEFAULT_FURNISH_SEED, PROCEDURAL_PREFIX, open_workspace
+from alcon.world.catalog import DEFAULT_FURNISH_SEED, is_generated, open_workspace
 
 SAMPLE_ATTEMPTS: int = 50
 """Workspace draws per episode before the episode is skipped."""
@@ -55,12 +56,34 @@ class RunConfig:
     robot: RobotModel = field(default_factory=RobotModel)
     """The robot every episode runs: its radius sets the traversable cells of the scene, the
     planners' geometry and ℓ; its camera and detector the sensing (SPEC §2, §3)."""
+    plugins: tuple[str, ...] = ()
+    """Plugin modules whose planners the run may name (``--planner-module``; a file's absolute path
+    or a module name, :func:`~alcon.planners.registry.plugin_source`): every process that runs the
+    episodes registers them first (:func:`~alcon.planners.registry.register_modules`). None by default."""
 
 
 def scene_for(name: str, furnish_seed: int | None, robot: RobotModel) -> Scene:
     """The scene of a workspace for ``robot``, from :data:`SCENES` (a building floor takes a second
     or more to open and prepare)."""
     return SCENES.get_or_make((name, furnish_seed, robot), lambda: Scene(open_workspace(name, furnish_seed), robot))
+
+
+def episode_scene(spec: EpisodeSpec, episode: EpisodeConfig, furnish_seed: int | None, robot: RobotModel) -> Scene:
+    """The scene of the world ``spec`` runs in: :func:`scene_for`'s, or the changed world's when
+    the spec has a change (SPEC §4.2; :func:`~alcon.sim.changed.changed_scene`, cached there)."""
+    scene = scene_for(spec.workspace, furnish_seed, robot)
+    if spec.change is None:
+        return scene
+    return changed_scene(scene, spec, episode)[0]
+
+
+def episode_simulation(
+    spec: EpisodeSpec, episode: EpisodeConfig, furnish_seed: int | None, robot: RobotModel, rng: np.random.Generator
+) -> Simulation:
+    """The simulation of ``spec``: sensing, detection, success and distance to goal in the world it
+    runs in (:func:`episode_scene`), the prior of the world it was sampled on."""
+    prior_scene = scene_for(spec.workspace, furnish_seed, robot)
+    return Simulation(episode_scene(spec, episode, furnish_seed, robot), spec, episode, rng, prior_scene=prior_scene)
 
 
 def _draw_workspace(config: RunConfig, rng: np.random.Generator) -> str:
@@ -94,8 +117,7 @@ def run_episode(
     truth. The protocol is :func:`alcon.planners.episode.run_protocol`'s; ``trace`` sees each
     :class:`~alcon.planners.episode.Step`.
     """
-    scene = scene_for(spec.workspace, config.furnish_seed, config.robot)
-    sim = Simulation(scene, spec, config.episode, spec.sim_rng())
+    sim = episode_simulation(spec, config.episode, config.furnish_seed, config.robot, spec.sim_rng())
     if isinstance(planner, str):
         instance = make_planner(planner, truth=spec, episode=config.episode, furnish_seed=config.furnish_seed, robot=config.robot)
     elif isinstance(planner, Planner):
@@ -127,7 +149,7 @@ def episode_row(
         target_y=t0.target_xy[1],
         target_size_x=t0.target_size_xy[0],
         target_size_y=t0.target_size_xy[1],
-        furnish_seed=None if spec.workspace.startswith(PROCEDURAL_PREFIX) else furnish_seed,
+        furnish_seed=None if is_generated(spec.workspace) else furnish_seed,
         pvp_x=t0.pvp_xy[0],
         pvp_y=t0.pvp_xy[1],
         k_m=t0.k_m,
@@ -146,4 +168,7 @@ def episode_row(
         prior_model=spec.prior_model,
         travel_m=None if spec.traversal is None else spec.traversal.travel_m,
         pvp_error_m=spec.pvp_error_m,
+        doors_closed=0 if spec.change is None else spec.change.n_doors_closed,
+        objects_moved=0 if spec.change is None else spec.change.n_objects_moved,
+        candidates_blocked=0 if spec.change is None else spec.change.n_candidates_blocked,
     )

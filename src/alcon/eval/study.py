@@ -259,10 +259,13 @@ def prior_facts(rows: Sequence[EpisodeRow]) -> dict[str, float | int | None]:
 
 
 def drift_bins(episode: EpisodeConfig, rows: Sequence[EpisodeRow]) -> tuple[tuple[float, float], ...]:
-    """:func:`~alcon.eval.figures.k_bins_m` over the run's K range widened to every row's K [ours]:
-    a mapped K is an honest 95% radius, not a draw from [k_min, k_max], and may fall outside it."""
-    k = [r.k_m for r in rows]
-    return k_bins_m(min([episode.k_min_m, *k]), max([episode.k_max_m, *k]))
+    """:func:`~alcon.eval.figures.k_bins_m` over the run's K range widened to every row's K, the
+    edges rounded outward to 0.1 m and 1 m [ours]: a mapped K is an honest 95% radius, not a draw
+    from [k_min, k_max], and may fall outside it."""
+    k = np.array([r.k_m for r in rows], dtype=float)
+    if not len(k):
+        return k_bins_m(episode.k_min_m, episode.k_max_m)
+    return k_bins_m(min(episode.k_min_m, math.floor(float(k.min()) * 10.0) / 10.0), max(episode.k_max_m, float(math.ceil(k.max()))))
 
 
 def _drift_table(planners: Sequence[str], blocks: dict[str, Block], pairs: Sequence[dict[str, Any]]) -> list[str]:

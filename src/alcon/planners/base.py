@@ -26,6 +26,8 @@ from alcon.sim.observation import Observation
 
 if TYPE_CHECKING:  # tfp builds on this module
     from alcon.planners.tfp import TfpUtilities
+    from alcon.sim.episodes import EpisodeConfig, EpisodeSpec
+    from alcon.sim.robot import RobotModel
 
 APPROACH_RADIUS_M: float = 1.2
 """Approach a detected target-label object to within this distance (inside the 1.6 m success radius)."""
@@ -81,6 +83,15 @@ class Planner(abc.ABC):
     passes the truth only to such a class, and the waypoint module refuses it (a robot has none)."""
     goes_to_detected_targets: ClassVar[bool] = True
     """Whether a detected instance of the target label is approached directly (all but ``rf``)."""
+
+    @classmethod
+    def build(cls, *, robot: RobotModel, episode: EpisodeConfig, truth: EpisodeSpec | None) -> Planner:
+        """A fresh planner of a plugin class, as the registry builds it for each episode
+        (:func:`~alcon.planners.registry.register_module`): ``cls()`` unless a class overrides it.
+        ``robot`` is the run's robot model, ``episode`` its protocol, ``truth`` the episode's truth
+        for a class that declares :attr:`needs_truth`, else None. The package's own planners are
+        built by their registry factories."""
+        return cls()
 
     def reset(self, obs: Observation, rng: np.random.Generator) -> None:
         """Start an episode. ``rng`` is the planner's own stream."""

@@ -29,13 +29,22 @@ Pose = tuple[float, float, float]
 """A robot pose: x (m), y (m), yaw (rad), in the internal map's frame."""
 
 
+YAW_LIMIT_RAD: float = 2.0 * math.pi
+"""A yaw beyond ±2π is refused: radians are expected, and most headings in degrees lie beyond it."""
+
+
 def read_pose(value: Any, what: str = "pose") -> Pose:
-    """``value`` as a finite (x, y, yaw), or an :class:`~alcon.errors.AlconError` naming ``what``."""
+    """``value`` as a finite (x, y, yaw) with yaw in [−2π, 2π], or an :class:`~alcon.errors.AlconError`
+    naming ``what``."""
     try:
         x, y, yaw = value
     except (TypeError, ValueError):
         raise AlconError(f"{what} must be (x m, y m, yaw rad), got {value!r}") from None
-    return finite(x, f"{what} x"), finite(y, f"{what} y"), finite(yaw, f"{what} yaw")
+    pose = finite(x, f"{what} x"), finite(y, f"{what} y"), finite(yaw, f"{what} yaw")
+    if abs(pose[2]) > YAW_LIMIT_RAD:
+        raise AlconError(f"{what} yaw {pose[2]:g} lies outside [-2π, 2π]: radians expected (a heading in degrees? "
+                         f"multiply by π/180)")
+    return pose
 
 
 def read_history(poses: Iterable[Any], on: OccupancyMap) -> list[Pose]:

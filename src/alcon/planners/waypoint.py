@@ -7,6 +7,9 @@ registered planner (:func:`~alcon.planners.registry.make_planner`) that plans on
 knowledge, builds the :class:`~alcon.sim.observation.Observation`, :class:`~alcon.sim.prior.Prior`
 and :class:`~alcon.planning.decision.Decision` itself, and only plans. Its rooms:
 
+* **One frame.** Poses, candidates, detections and waypoints are all in the frame of the maps
+  given, in metres and radians; the prior map and the internal map must share that one frame (a
+  passive-SLAM module publishes both in its map frame; alcon's mapped prior is made so, SPEC §4.1).
 * **Maps** are read by :func:`~alcon.world.occupancy.read_occupancy` (``nav_msgs/OccupancyGrid``
   in any of its shapes, map_saver's trinary rule; a rotated origin is refused), and kept on the
   planning grid by :class:`~alcon.world.planning_map.PlanningMap`: resampled conservatively to
@@ -33,7 +36,7 @@ from __future__ import annotations
 
 import time
 import warnings
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, fields
 from typing import Any, Literal
 
@@ -50,6 +53,7 @@ from alcon.planning.decision import Decision
 from alcon.sim.detection import Detection
 from alcon.sim.episodes import EpisodeConfig
 from alcon.sim.observation import Observation
+from alcon.sim.odometry import wrap_rad
 from alcon.sim.prior import Prior
 from alcon.sim.robot import RobotModel
 from alcon.sim.simulation import Simulation
@@ -65,9 +69,9 @@ class Candidate:
     """A PVP candidate: where the prior map says the viewpoint of a landmark is."""
 
     x: float
-    """Predicted PVP x (m), in the prior map's frame."""
+    """Predicted PVP x (m), in the maps' frame."""
     y: float
-    """Predicted PVP y (m), in the prior map's frame."""
+    """Predicted PVP y (m), in the maps' frame."""
     label: str
     """The landmark object's label, e.g. ``"refrigerator"`` (the ON goal)."""
     k_m: float | None = None
@@ -76,7 +80,7 @@ class Candidate:
 
 @dataclass(frozen=True)
 class ObjectDetection:
-    """An object (or room cue) the robot's detector reports, in the internal map's frame."""
+    """An object (or room cue) the robot's detector reports, in the maps' frame."""
 
     label: str
     """Object label or room type."""
@@ -95,7 +99,7 @@ class ObjectDetection:
 
 @dataclass(frozen=True)
 class Waypoint:
-    """The module's answer: the next subgoal, in the internal map's frame."""
+    """The module's answer: the next subgoal, in the maps' frame."""
 
     x: float
     """Subgoal x (m): the centre of a cell of the internal map as given: of its cells inside the
@@ -222,6 +226,9 @@ class WaypointPlanner:
         prior = read_occupancy(prior_map, "prior map")
         if isinstance(candidates, Candidate):
             candidates = [candidates]
+        if isinstance(candidates, (str, bytes, Mapping)) or not isinstance(candidates, Sequence):
+            fix = "[Candidate(**it)]" if isinstance(candidates, Mapping) else "[Candidate(x, y, label, k_m), ...]"
+            raise AlconError(f"candidates must be a list of Candidate, got a {type(candidates).__name__}: pass {fix}")
         cands = list(candidates)
         if not cands:
             raise AlconError("at least one PVP candidate is needed")
@@ -229,7 +236,8 @@ class WaypointPlanner:
         points, labels, ks = [], [], []
         for i, c in enumerate(cands):
             if not isinstance(c, Candidate):
-                raise AlconError(f"candidate {i} must be a Candidate, got {type(c).__name__}")
+                fix = ": make it with Candidate(**it)" if isinstance(c, Mapping) else ""
+                raise AlconError(f"candidate {i} must be a Candidate, got {type(c).__name__}{fix}")
             points.append(_pair((c.x, c.y), f"candidate {i} position"))
             if not isinstance(c.label, str) or not c.label.strip():
                 raise AlconError(f"candidate {i} has no landmark label")
@@ -433,13 +441,15 @@ def play_episode(sim: Simulation, planner: WaypointPlanner) -> list[float]:
     fed = 0
     times_ms: list[float] = []
     while not robot.done:
-        poses = sim.view_poses[fed:]
+        # Yaws as a robot reports them (a quaternion's, in [-π, π)): the simulator's start scan turns past 2π.
+        poses = [(x, y, float(wrap_rad(yaw))) for x, y, yaw in sim.view_poses[fed:]]
         fed = len(sim.view_poses)
         detections = [ObjectDetection(d.label, d.center_xy, d.size_xy, kind=d.kind, id=d.source_id)  # type: ignore[arg-type]
                       for d in sim.detector.all]
         xy = sim.world_xy
         t0 = time.perf_counter()
-        waypoint = planner.step(grid_to_rosmap(sim.internal.grid), (float(xy[0]), float(xy[1]), sim.yaw_rad), detections, poses)
+        waypoint = planner.step(grid_to_rosmap(sim.internal.grid), (float(xy[0]), float(xy[1]), float(wrap_rad(sim.yaw_rad))),
+                                detections, poses)
         times_ms.append((time.perf_counter() - t0) * 1e3)
         robot.execute_waypoint((waypoint.x, waypoint.y), waypoint.look_at_xy)
     return times_ms

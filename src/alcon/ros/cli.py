@@ -39,6 +39,8 @@ def _remaps(values: Sequence[str]) -> list[str]:
 
 def add_ros_commands(sub: argparse._SubParsersAction) -> None:
     """Add ``ros`` and ``ros-sim`` to the subcommands."""
+    from alcon.sim.episodes import PRIOR_MODELS, EpisodeConfig
+
     p = sub.add_parser(
         "ros", help="run the waypoint planner as a ROS 1 node (topics: /map, /alcon/* in; /move_base_simple/goal out)",
         description="Run the waypoint planner as the ROS 1 node 'alcon': it subscribes to the prior map (/map), the "
@@ -60,6 +62,9 @@ def add_ros_commands(sub: argparse._SubParsersAction) -> None:
     s.add_argument("--planner", default=None, metavar="NAME",
                    help="the planner the node runs for this episode (default: the node's own ~planner)")
     s.add_argument("--out", required=True, type=Path, metavar="ROW.json", help="where to write the episode's row (JSON)")
+    s.add_argument("--prior", choices=PRIOR_MODELS, default=EpisodeConfig().prior_model,
+                   help=f"drift model of the prior map: rigid (the paper table's) or mapped (a SLAM map built along a drifting "
+                        f"route; K from its covariance) (default {EpisodeConfig().prior_model})")
     s.add_argument("--no-furnish", action="store_true", help="do not add furniture to real maps")
     s.add_argument("ros_args", nargs="*", metavar="NAME:=VALUE", help=_REMAP_HELP)
     s.set_defaults(func=_ros_sim)
@@ -80,6 +85,7 @@ def _ros_sim(args: argparse.Namespace) -> int:
 
     from alcon._io import atomic_write_text
     from alcon.eval.runner import RunConfig
+    from alcon.sim.episodes import EpisodeConfig
     from alcon.world.catalog import DEFAULT_FURNISH_SEED, open_workspace
 
     remaps = _remaps(args.ros_args)
@@ -103,7 +109,8 @@ def _ros_sim(args: argparse.Namespace) -> int:
 
     init_ros("alcon_sim", remaps, anonymous=True)
     config = sim_config_from_params(rospy.get_param)
-    robot = EpisodeRobot(RunConfig((args.workspace,), args.seed, furnish_seed=furnish_seed), args.episode)
+    run = RunConfig((args.workspace,), args.seed, EpisodeConfig(prior_model=args.prior), furnish_seed=furnish_seed)
+    robot = EpisodeRobot(run, args.episode)
     link = RosLink(config)
     link.connect()
     planner = link.planner_name(args.planner)

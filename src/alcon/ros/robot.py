@@ -23,11 +23,10 @@ from typing import Any, Protocol
 
 from alcon.errors import AlconError
 from alcon.eval.rows import EpisodeRow
-from alcon.eval.runner import RunConfig, episode_row, episode_spec, scene_for
+from alcon.eval.runner import RunConfig, episode_row, episode_simulation, episode_spec
 from alcon.planners.episode import RobotSide
 from alcon.planners.waypoint import Candidate, ObjectDetection, Pose
 from alcon.ros.core import TaskOptions, Topics, task_stamp
-from alcon.sim.simulation import Simulation
 from alcon.world.map_io import RosMap, grid_to_rosmap
 
 
@@ -53,8 +52,7 @@ class EpisodeRobot:
         if spec is None:
             raise AlconError(f"episode {episode}: no solvable episode (start and target) on {', '.join(config.workspaces)}")
         self.config, self.spec = config, spec
-        scene = scene_for(spec.workspace, config.furnish_seed, config.robot)
-        self.sim = Simulation(scene, spec, config.episode, spec.sim_rng())
+        self.sim = episode_simulation(spec, config.episode, config.furnish_seed, config.robot, spec.sim_rng())
         self.side = RobotSide(self.sim)  # the robot's part only: the node chooses
         self._fed = 0
 

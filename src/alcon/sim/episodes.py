@@ -19,6 +19,7 @@ from alcon.sim.mapped_prior import MappedPriorConfig, Traversal, draw_log_traver
 from alcon.sim.odometry import wrap_rad
 from alcon.sim.prior import Drift, Prior
 from alcon.sim.scene import Scene
+from alcon.world.change import ChangeConfig, ChangeRecord
 
 SIM_STREAM: int = 1
 """Third key of an episode's simulator stream, ``default_rng([seed, episode, SIM_STREAM])``; the
@@ -28,6 +29,8 @@ PLANNER_STREAM: int = 2
 so that existing episodes keep their rows."""
 PRIOR_STREAM: int = 3
 """Third key of the stream of a mapped prior's earlier route and odometry noise (SPEC §4.1)."""
+CHANGE_STREAM: int = 4
+"""Third key of the stream of the world's change since the prior (SPEC §4.2; :mod:`alcon.sim.changed`)."""
 
 GOAL_REACH_MARGIN_M: float = 10.0
 """Margin of :attr:`EpisodeConfig.goal_reach_m` [ours]: true geodesics and the planning grid's paths differ a little."""
@@ -72,6 +75,8 @@ class EpisodeConfig:
     ``linear`` w_ALC rule)."""
     mapped: MappedPriorConfig = field(default_factory=MappedPriorConfig)
     """The mapped model's route, odometry, lidar and log-odds (read only with ``prior_model="mapped"``)."""
+    change: ChangeConfig = field(default_factory=ChangeConfig)
+    """How the world changed since the prior (SPEC §4.2; rate 0 by default: the prior's world)."""
 
     def __post_init__(self) -> None:
         for name in ("k_min_m", "k_max_m"):
@@ -147,6 +152,9 @@ class EpisodeSpec:
     """l: geodesic distance on the true map from its cell holding ``start_xy`` to the nearest success region."""
     traversal: Traversal | None = None
     """The mapped prior's earlier traversal (SPEC §4.1); None for the rigid model."""
+    change: ChangeRecord | None = None
+    """What changed since the prior (SPEC §4.2), the world the robot runs in being the changed one
+    (:func:`alcon.sim.changed.changed_scene`); None for an unchanged world (change rate 0)."""
 
     @property
     def prior_model(self) -> PriorModel:
@@ -222,10 +230,12 @@ def sample_episode(
     Targets, their success regions, PVPs and l are ground truth, on the true map; the start is a
     traversable planning cell (where the robot stands) whose centre lies on a true cell at the
     allowed distance, and the spec's cells are planning cells (:class:`~alcon.sim.scene.Scene`).
+    With a change rate above 0 the episode then moves into the changed world (SPEC §4.2;
+    :func:`alcon.sim.changed.changed_episode`: its record, and l there).
     """
     ws = scene.workspace
     if config.prior_model == "mapped" and ws.trajectory is not None:
-        return _log_episode(scene, config, episode, seed)
+        return _changed(scene, _log_episode(scene, config, episode, seed), config)
     # Objects in random order; success regions are computed only until enough targets are found
     # (a furnished office floor holds hundreds of objects).
     object_ids: list[int] = []
@@ -268,7 +278,16 @@ def sample_episode(
         episode, seed, ws.name, (int(start[0]), int(start[1])), (float(start_xy[0]), float(start_xy[1])),
         float(rng.uniform(-math.pi, math.pi)), tuple(targets), float(goals.at(scene.truth_cell(start))),
     )
-    return spec if config.prior_model == "rigid" else _mapped(scene, spec, config)
+    return _changed(scene, spec if config.prior_model == "rigid" else _mapped(scene, spec, config), config)
+
+
+def _changed(scene: Scene, spec: EpisodeSpec | None, config: EpisodeConfig) -> EpisodeSpec | None:
+    """``spec`` in the changed world when the change rate is above 0 (SPEC §4.2), else itself."""
+    if spec is None or config.change.rate == 0.0:
+        return spec
+    from alcon.sim.changed import changed_episode  # it builds on this module
+
+    return changed_episode(scene, spec, config)
 
 
 def _mapped(scene: Scene, spec: EpisodeSpec, config: EpisodeConfig) -> EpisodeSpec:

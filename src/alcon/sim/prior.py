@@ -15,8 +15,9 @@ true map's frame, as ROS YAML + PGM for RViz or Nav2 next to the true map.
 from __future__ import annotations
 
 import math
+import weakref
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import InitVar, dataclass
 from functools import cached_property
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -65,23 +66,40 @@ class Drift:
         return Grid(cells.astype(np.uint8), truth.frame)
 
 
+_MAKERS: weakref.WeakKeyDictionary[Prior, Callable[[], Grid]] = weakref.WeakKeyDictionary()
+"""How each :class:`Prior` not read yet makes its grid, kept here and not on the prior: a drift
+model's maker holds the truth (the true map it moves, the true route), and a planner is handed the
+prior. Dropped when the grid is made, or with the prior."""
+
+
 @dataclass(frozen=True, eq=False)
 class Prior:
     """What the planner knows from the prior map (SPEC §7): no ground truth, only the map, the
-    predictions and K."""
+    predictions and K.
 
-    source: Grid | Callable[[], Grid]
-    """The obstacle grid in the internal map's frame, or how to make it when first read (a drift
-    model's map costs time, and only the prior-based planners read it)."""
+    Sealed: nothing reachable from a prior's attributes refers to the truth. A drift model's grid
+    costs time and only the prior-based planners read it, so it may be given as a zero-argument
+    maker, which the prior does not hold (:data:`_MAKERS`) and calls on the first read of
+    :attr:`grid`.
+    """
+
+    source: InitVar[Grid | Callable[[], Grid]]
+    """The obstacle grid in the internal map's frame, or how to make it when first read."""
     predictions_xy: tuple[tuple[float, float], ...]
     """Predicted PVP of each candidate (m)."""
     k_m: tuple[float, ...]
     """Uncertainty radius K of each candidate (m)."""
 
+    def __post_init__(self, source: Grid | Callable[[], Grid]) -> None:
+        if isinstance(source, Grid):
+            self.__dict__["grid"] = source  # the cached_property's slot: read as if made
+        else:
+            _MAKERS[self] = source
+
     @cached_property
     def grid(self) -> Grid:
         """The prior's obstacle grid, in the internal map's frame."""
-        return self.source if isinstance(self.source, Grid) else self.source()
+        return _MAKERS.pop(self)()
 
 
 @dataclass(frozen=True)

@@ -25,6 +25,7 @@ from typing import Any, Generic, TypeVar
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+from scipy import ndimage
 from scipy.spatial import cKDTree
 
 from alcon.sim.robot import RobotModel
@@ -32,7 +33,7 @@ from alcon.sim.sensing import Sensor
 from alcon.world.geodesic import GeodesicField, GridGraph
 from alcon.world.grid import FREE, Grid
 from alcon.world.resample import PLANNING_RESOLUTION_M, resample_grid, sample_nearest, source_ranges
-from alcon.world.traversability import main_component, traversable_mask
+from alcon.world.traversability import EIGHT_CONNECTED, main_component, traversable_mask
 from alcon.world.workspace import Workspace
 
 GOAL_FIELD_CACHE_BYTES: int = 8 * 2**20
@@ -132,6 +133,21 @@ def array_bytes(obj: object) -> int:
     return sum(v.nbytes for v in vars(obj).values() if isinstance(v, np.ndarray))
 
 
+def _component(mask: NDArray[np.bool_], grid: Grid, anchor_xy: tuple[float, float] | None) -> NDArray[np.bool_]:
+    """The largest 8-connected component of ``mask``, or with ``anchor_xy`` the one holding its cell
+    (none when that cell is not in ``mask``): a changed world's closed doors may cut the start off
+    the largest one (SPEC §4.2)."""
+    if anchor_xy is None:
+        return main_component(mask)
+    cell = grid.world_to_cell(np.asarray(anchor_xy, dtype=np.float64))
+    r, c = int(cell[0]), int(cell[1])
+    if not (0 <= r < mask.shape[0] and 0 <= c < mask.shape[1]) or not mask[r, c]:
+        return np.zeros_like(mask, dtype=bool)
+    labels, _ = ndimage.label(mask, structure=EIGHT_CONNECTED)
+    own: NDArray[np.bool_] = labels == labels[r, c]
+    return own
+
+
 def _narrow_ids(ids: NDArray[np.int32]) -> NDArray[np.signedinteger[Any]]:
     """Per-cell object ids (-1 for none) as int16 when they fit: half the bytes, the same values."""
     return ids.astype(np.int16) if int(ids.max(initial=-1)) <= np.iinfo(np.int16).max else ids
@@ -171,12 +187,13 @@ class MemoryParts:
 class GroundTruth:
     """A workspace at its own resolution: traversable area, sensor, success regions and goal fields."""
 
-    def __init__(self, workspace: Workspace, robot: RobotModel = RobotModel()):
+    def __init__(self, workspace: Workspace, robot: RobotModel = RobotModel(), anchor_xy: tuple[float, float] | None = None):
         self.workspace = workspace
         self.grid = workspace.grid
         self.robot = robot
-        self.traversable: NDArray[np.bool_] = main_component(traversable_mask(workspace.grid, robot.radius_m))
-        """Robot-centre cells of the main 8-connected component (SPEC §2)."""
+        self.traversable: NDArray[np.bool_] = _component(traversable_mask(workspace.grid, robot.radius_m), workspace.grid, anchor_xy)
+        """Robot-centre cells of the main 8-connected component (SPEC §2), or of the one holding
+        ``anchor_xy`` (a changed world's start: SPEC §4.2)."""
         self.sensor: Sensor = robot.fov.on_grid(self.opaque, workspace.grid.frame)
         """The robot's camera on the true map (the robot model's sensor model)."""
         self.object_id: NDArray[np.signedinteger[Any]] = _narrow_ids(workspace.object_id_map())
@@ -316,8 +333,11 @@ class Scene:
     """A workspace on the planning grid plus its traversable area, graph and sensor, and its ground
     truth (:class:`GroundTruth`), all for one robot."""
 
-    def __init__(self, workspace: Workspace, robot: RobotModel = RobotModel(), planning_resolution_m: float = PLANNING_RESOLUTION_M):
-        self.truth = GroundTruth(workspace, robot)
+    def __init__(
+        self, workspace: Workspace, robot: RobotModel = RobotModel(), planning_resolution_m: float = PLANNING_RESOLUTION_M,
+        anchor_xy: tuple[float, float] | None = None,
+    ):
+        self.truth = GroundTruth(workspace, robot, anchor_xy)
         """The true map at its own resolution: success, l and the distance to goal are judged here."""
         self.workspace = planning_workspace(workspace, planning_resolution_m)
         """The workspace on the planning grid, where the robot senses and moves."""
@@ -331,10 +351,11 @@ class Scene:
             self.sensor: Sensor = self.truth.sensor
             self.object_id: NDArray[np.signedinteger[Any]] = self.truth.object_id
         else:
-            self.traversable = main_component(traversable_mask(self.grid, robot.radius_m))
+            self.traversable = _component(traversable_mask(self.grid, robot.radius_m), self.grid, anchor_xy)
             self.sensor = robot.fov.on_grid(self.opaque, self.grid.frame)
             self.object_id = _narrow_ids(self.workspace.object_id_map())
-        """Robot-centre cells of the main 8-connected component of the planning grid (SPEC §2), the
+        """Robot-centre cells of the main 8-connected component of the planning grid (SPEC §2; with
+        ``anchor_xy``, of the one holding it), the
         robot's camera on it and the per-cell object id (-1 for none; int16 while the ids fit)."""
         self._graph: GridGraph | None = None
 

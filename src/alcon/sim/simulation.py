@@ -38,11 +38,14 @@ class Simulation:
         spec: EpisodeSpec,
         config: EpisodeConfig,
         rng: np.random.Generator,
+        prior_scene: Scene | None = None,
     ):
+        """``scene`` is the world the robot runs in; ``prior_scene`` the one the spec was sampled on,
+        which the prior shows, when the world changed since (SPEC §4.2; default ``scene``)."""
         self.scene, self.spec, self.config, self.rng = scene, spec, config, rng
         self.internal = InternalMap(scene.grid)
         self.detector = Detector(scene.workspace, scene.robot)
-        self.prior = spec.prior(scene)
+        self.prior = spec.prior(scene if prior_scene is None else prior_scene)
         self.cell: tuple[int, int] = spec.start_cell
         self.yaw_rad = spec.start_yaw
         self.path_m = 0.0

@@ -13,6 +13,12 @@ A frame shows, on the map frame (x right, y up):
 - the current subgoal (magenta diamond);
 - a title: planner, decision index, path length and success.
 
+With ``overlay_prior`` (``alcon render --overlay-prior``, SPEC §4.1) the map layers are instead
+the true map's walls (dark) and the prior map's occupied cells (orange where only the prior has a
+wall, brown where both agree), without frontiers, so the bend and the doubled walls of a drift
+show; a mapped prior's earlier route is drawn twice, its true poses (grey) and its odometry
+estimate (purple), which meet at the start, where the estimate is anchored.
+
 Drawing is numpy plus Pillow (a core dependency): the map layers are rasterised at one pixel per
 cell and scaled, the markers are drawn at sub-pixel positions with ``ImageDraw``. The same
 :class:`EpisodeCanvas` draws the frames of ``alcon render`` and the ``rgb_array`` frames of the
@@ -47,7 +53,7 @@ from alcon.planning.decision import Decision, Subgoal
 from alcon.sim.episodes import EpisodeSpec
 from alcon.sim.prior import Prior
 from alcon.sim.scene import Scene
-from alcon.world.catalog import PROCEDURAL_PREFIX
+from alcon.world.catalog import is_generated
 from alcon.world.grid import FREE, OCCUPIED
 
 MAX_IMAGE_PX: int = 800
@@ -78,6 +84,12 @@ PRIOR = (255, 140, 0)
 TARGET = (0, 150, 60)
 TEXT = (20, 20, 20)
 BACKGROUND = (250, 250, 250)
+# The prior overlay's layers.
+TRUE_WALL = (70, 70, 80)
+PRIOR_WALL = (255, 120, 0)
+BOTH_WALL = (150, 75, 20)
+ROUTE_TRUE = (150, 150, 160)
+ROUTE_ESTIMATED = (130, 50, 200)
 
 LEGEND: tuple[tuple[str, tuple[int, int, int]], ...] = (
     ("path", PATH),
@@ -87,6 +99,15 @@ LEGEND: tuple[tuple[str, tuple[int, int, int]], ...] = (
     ("prior K / predicted PVP", PRIOR),
     ("target / true PVP", TARGET),
 )
+
+OVERLAY_LEGEND: tuple[tuple[str, tuple[int, int, int]], ...] = (
+    ("true walls", TRUE_WALL),
+    ("prior walls", PRIOR_WALL),
+    ("both", BOTH_WALL),
+    ("earlier route, true", ROUTE_TRUE),
+    ("earlier route, estimated", ROUTE_ESTIMATED),
+)
+"""The second legend line of a prior overlay."""
 
 Crop = tuple[int, int, int, int]
 """(row0, row1, col0, col1) of the grid: rows row0..row1-1, columns col0..col1-1."""
@@ -190,7 +211,9 @@ class EpisodeCanvas:
     ``crop`` defaults to the whole grid; it may reach past the grid (the outside is drawn as
     unknown), so that a predicted PVP off the map stays in view. ``max_px`` bounds the longer side
     of the map area; small maps are enlarged up to :data:`MAX_CELL_PX` pixels per cell, large ones
-    shrunk. Markers are clipped to the map area.
+    shrunk. Markers are clipped to the map area. ``overlay_prior`` draws the prior's walls over the
+    true map's in place of the internal map, the score and the frontiers (module docstring), with
+    a second legend line.
     """
 
     TITLE_PX = 40
@@ -204,8 +227,12 @@ class EpisodeCanvas:
         planner: str,
         crop: Crop | None = None,
         max_px: int = MAX_IMAGE_PX,
+        overlay_prior: bool = False,
     ):
         self.scene, self.spec, self.prior, self.planner = scene, spec, prior, planner
+        self.overlay_prior = overlay_prior
+        self.legend: tuple[tuple[tuple[str, tuple[int, int, int]], ...], ...] = (
+            (tuple(e for e in LEGEND if e[1] != FRONTIER), OVERLAY_LEGEND) if overlay_prior else (LEGEND,))
         grid = scene.grid
         h, w = grid.shape
         if crop is None:
@@ -220,9 +247,9 @@ class EpisodeCanvas:
         self._font = _font(13)
         self._font_small = _font(11)
         measure = ImageDraw.Draw(Image.new("RGB", (1, 1)))
-        legend_w = 6 + sum(25 + int(measure.textlength(name, font=self._font_small)) for name, _ in LEGEND)
+        legend_w = max(6 + sum(25 + int(measure.textlength(name, font=self._font_small)) for name, _ in line) for line in self.legend)
         self.width = max(self.map_w, legend_w, 360)
-        self.height = self.map_h + self.TITLE_PX + self.LEGEND_PX
+        self.height = self.map_h + self.TITLE_PX + self.LEGEND_PX * len(self.legend)
         self.x0 = (self.width - self.map_w) // 2
         """Left edge of the map area (the map is centred when the legend is wider)."""
         base = np.empty((self.rows, self.cols, 3), np.float64)
@@ -233,6 +260,11 @@ class EpisodeCanvas:
             view = base[ir0 - r0 : ir1 - r0, ic0 - c0 : ic1 - c0]
             view[truth == FREE] = TRUTH_FREE
             view[truth == OCCUPIED] = TRUTH_OCCUPIED
+            if overlay_prior:
+                prior_wall = prior.grid.cells[ir0:ir1, ic0:ic1] == OCCUPIED  # the prior is in the internal map's frame
+                view[truth == OCCUPIED] = TRUE_WALL
+                view[prior_wall & (truth != OCCUPIED)] = PRIOR_WALL
+                view[prior_wall & (truth == OCCUPIED)] = BOTH_WALL
         self._truth_rgb = base
 
     # -- geometry (pixels of the map area, v from its top) ------------------------------------
@@ -258,7 +290,7 @@ class EpisodeCanvas:
         r0, r1, c0, c1 = self.crop
         wr0, wr1, wc0, wc1 = state.window
         ir0, ir1, ic0, ic1 = max(r0, wr0), min(r1, wr1), max(c0, wc0), min(c1, wc1)
-        if ir1 > ir0 and ic1 > ic0:
+        if ir1 > ir0 and ic1 > ic0 and not self.overlay_prior:
             known = state.internal[ir0 - wr0 : ir1 - wr0, ic0 - wc0 : ic1 - wc0]
             view = rgb[ir0 - r0 : ir1 - r0, ic0 - c0 : ic1 - c0]
             view[known == FREE] = KNOWN_FREE
@@ -273,7 +305,7 @@ class EpisodeCanvas:
                     alpha = (0.25 + 0.55 * score[hot])[:, None]
                     view[hot] = (1 - alpha) * view[hot] + alpha * heat_colour(score[hot])
         f = state.frontiers
-        if len(f):
+        if len(f) and not self.overlay_prior:
             f = f[(f[:, 0] >= r0) & (f[:, 0] < r1) & (f[:, 1] >= c0) & (f[:, 1] < c1)]
             rgb[f[:, 0] - r0, f[:, 1] - c0] = FRONTIER
         out: NDArray[np.uint8] = np.clip(np.rint(rgb), 0, 255).astype(np.uint8)
@@ -290,6 +322,10 @@ class EpisodeCanvas:
     def _markers(self, d: ImageDraw.ImageDraw, state: FrameState) -> None:
         dot = max(2.5, 0.15 * self.metres_px(1.0))
         line = max(1, int(round(min(3.0, 0.4 * self.scale + 0.6))))
+        traversal = self.spec.traversal
+        if self.overlay_prior and traversal is not None:
+            for poses, colour in ((traversal.true_poses, ROUTE_TRUE), (traversal.estimated_poses, ROUTE_ESTIMATED)):
+                d.line([tuple(p) for p in self.world_px([pose[:2] for pose in poses])], fill=colour, width=max(2, line), joint="curve")
         # Prior disks and predicted PVPs.
         for (px, py), k in zip(self.prior.predictions_xy, self.prior.k_m, strict=True):
             u, v = self.world_px((px, py))
@@ -330,12 +366,13 @@ class EpisodeCanvas:
         head, _, sub = (title if title is not None else self.title(state)).partition("\n")
         d.text((6, 3), head, fill=TEXT, font=self._font)
         d.text((6, 21), sub, fill=TEXT, font=self._font_small)
-        x, y = 6, self.height - self.LEGEND_PX + 4
-        for name, colour in LEGEND:
-            d.rectangle([x, y + 2, x + 9, y + 11], fill=colour)
-            x += 13
-            d.text((x, y), name, fill=TEXT, font=self._font_small)
-            x += int(d.textlength(name, font=self._font_small)) + 12
+        for i, entries in enumerate(self.legend):
+            x, y = 6, self.map_h + self.TITLE_PX + i * self.LEGEND_PX + 4
+            for name, colour in entries:
+                d.rectangle([x, y + 2, x + 9, y + 11], fill=colour)
+                x += 13
+                d.text((x, y), name, fill=TEXT, font=self._font_small)
+                x += int(d.textlength(name, font=self._font_small)) + 12
         frame: NDArray[np.uint8] = np.asarray(canvas, dtype=np.uint8).copy()
         return frame
 
@@ -349,16 +386,30 @@ class EpisodeCanvas:
             status = "searching"
         head = f"{self.planner} | decision {state.decision} | path {state.path_m:.1f} m | {status}"
         ks = ", ".join(f"{k:.2f}" for k in self.prior.k_m)
-        name = self.spec.workspace if self.spec.workspace.startswith(PROCEDURAL_PREFIX) else Path(self.spec.workspace).name
+        name = self.spec.workspace if is_generated(self.spec.workspace) else Path(self.spec.workspace).name
         sub = f"{name} | episode {self.spec.episode} (seed {self.spec.seed}) | K {ks} m | shortest {self.spec.shortest_m:.1f} m"
+        if self.overlay_prior:
+            sub += f" | {self.spec.prior_model} prior over the truth"
         return f"{head}\n{sub}"
 
 
-def episode_crop(scene: Scene, spec: EpisodeSpec, prior: Prior, states: Sequence[FrameState], margin_m: float = MARGIN_M) -> Crop:
+def episode_crop(
+    scene: Scene, spec: EpisodeSpec, prior: Prior, states: Sequence[FrameState], margin_m: float = MARGIN_M, overlay_prior: bool = False
+) -> Crop:
     """The part of the plane an episode's frames need: every known window, the start, the targets,
-    the true PVPs and the prior disks, plus ``margin_m``; it may reach past the grid."""
+    the true PVPs and the prior disks, plus ``margin_m``; it may reach past the grid. With
+    ``overlay_prior`` also the prior's occupied cells and a mapped prior's earlier route, true and
+    estimated."""
     frame = scene.grid.frame
     boxes: list[Crop] = [s.window for s in states]
+    if overlay_prior:
+        walls = np.argwhere(prior.grid.cells == OCCUPIED)
+        if len(walls):
+            boxes.append((int(walls[:, 0].min()), int(walls[:, 0].max()) + 1, int(walls[:, 1].min()), int(walls[:, 1].max()) + 1))
+        if spec.traversal is not None:
+            for poses in (spec.traversal.true_poses, spec.traversal.estimated_poses):
+                cells = frame.world_to_cell(np.array([p[:2] for p in poses]))
+                boxes.append((int(cells[:, 0].min()), int(cells[:, 0].max()) + 1, int(cells[:, 1].min()), int(cells[:, 1].max()) + 1))
     r, c = spec.start_cell
     boxes.append((r, r + 1, c, c + 1))
     for t in spec.targets:
@@ -449,10 +500,12 @@ def render_episode(
     out: str | Path,
     max_px: int = MAX_IMAGE_PX,
     progress: Callable[[int], None] | None = None,
+    overlay_prior: bool = False,
 ) -> RenderResult:
     """Run ``planner`` on ``spec`` (a :class:`~alcon.eval.runner.RunConfig` ``config``) and write
-    ``out``: a GIF with one frame per decision, or a PNG of the final frame."""
-    from alcon.eval.runner import scene_for
+    ``out``: a GIF with one frame per decision, or a PNG of the final frame; ``overlay_prior`` draws
+    the prior's walls over the truth's (:class:`EpisodeCanvas`)."""
+    from alcon.eval.runner import episode_scene, scene_for
 
     out = Path(out)
     if out.suffix.lower() not in FORMATS:
@@ -460,9 +513,10 @@ def render_episode(
     if not out.parent.is_dir():
         raise AlconError("folder does not exist", source=out.parent)
     states, row = record_episode(config, spec, planner)
-    scene = scene_for(spec.workspace, config.furnish_seed, config.robot)
-    prior = spec.prior(scene)
-    canvas = EpisodeCanvas(scene, spec, prior, planner, episode_crop(scene, spec, prior, states), max_px)
+    scene = episode_scene(spec, config.episode, config.furnish_seed, config.robot)  # the world it runs in (SPEC §4.2)
+    prior = spec.prior(scene_for(spec.workspace, config.furnish_seed, config.robot))
+    crop = episode_crop(scene, spec, prior, states, overlay_prior=overlay_prior)
+    canvas = EpisodeCanvas(scene, spec, prior, planner, crop, max_px, overlay_prior=overlay_prior)
     keep = states if out.suffix.lower() == ".gif" else states[-1:]
     frames = []
     for i, state in enumerate(keep):

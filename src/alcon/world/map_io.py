@@ -35,6 +35,9 @@ DEFAULT_OCCUPIED_THRESH: float = 0.65
 DEFAULT_FREE_THRESH: float = 0.196
 """Thresholds of the shared maps (data README §1.1), used by :func:`grid_to_rosmap`."""
 
+INT8_FIX: str = "convert it first, e.g. np.where(p < 0, -1, np.rint(100 * p)).astype(np.int8) for probabilities p (-1 unknown)"
+"""How to make occupancy data of floats, the fix every refusal of them names."""
+
 _REQUIRED_KEYS: tuple[str, ...] = ("image", "resolution", "origin", "negate", "occupied_thresh", "free_thresh")
 
 _PGM_FREE, _PGM_OCCUPIED, _PGM_UNKNOWN = 254, 0, 205
@@ -62,15 +65,17 @@ class RosMap:
     def __post_init__(self) -> None:
         arr = np.asarray(self.data)
         if arr.ndim != 2:
-            raise ValueError(f"RosMap data must be 2-D, got shape {arr.shape}")
+            raise AlconError(f"RosMap data must be 2-D (height, width), got shape {arr.shape}")
         if arr.dtype != np.int8:
-            if arr.dtype.kind not in "iub" or (arr.size and (arr.min() < -128 or arr.max() > 127)):
-                raise ValueError(f"RosMap data must be int8, got {arr.dtype}")
+            if arr.dtype.kind not in "iub":
+                raise AlconError(f"RosMap data must be int8 occupancy (-1 unknown, 0..100), got {arr.dtype}: {INT8_FIX}")
+            if arr.size and (arr.min() < -128 or arr.max() > 127):
+                raise AlconError(f"RosMap data must fit int8 (-1 unknown, 0..100), found {arr.min()}..{arr.max()}")
             arr = arr.astype(np.int8)
         if len(self.origin) != 3:
-            raise ValueError(f"RosMap origin must be (x, y, yaw), got {self.origin!r}")
+            raise AlconError(f"RosMap origin must be (x, y, yaw), got {self.origin!r}")
         if self.mode not in MODES:
-            raise ValueError(f"RosMap mode must be one of {MODES}, got {self.mode!r}")
+            raise AlconError(f"RosMap mode must be one of {MODES}, got {self.mode!r}")
         object.__setattr__(self, "data", np.ascontiguousarray(arr))
         object.__setattr__(self, "origin", tuple(float(v) for v in self.origin))
         object.__setattr__(self, "resolution", float(self.resolution))

@@ -19,6 +19,7 @@ ROS layer (:func:`alcon.ros.messages.read_map`) read every map through it. Bad i
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass
 from typing import Any
 
@@ -27,7 +28,7 @@ from numpy.typing import NDArray
 
 from alcon.errors import AlconError, finite
 from alcon.world.grid import GridFrame
-from alcon.world.map_io import DEFAULT_FREE_THRESH, DEFAULT_OCCUPIED_THRESH, RosMap, trinary_cells, trinary_masks
+from alcon.world.map_io import DEFAULT_FREE_THRESH, DEFAULT_OCCUPIED_THRESH, INT8_FIX, RosMap, trinary_cells, trinary_masks
 
 ROTATION_TOLERANCE: float = 1e-9
 """A message's origin is unrotated when its unit quaternion's x, y and z are within this of 0."""
@@ -120,6 +121,8 @@ def read_occupancy(m: Any, what: str = "map") -> OccupancyMap:
     """The :class:`OccupancyMap` of a map in any of its shapes (module docstring), validated:
     resolution > 0 m, a finite, unrotated origin, integer data of width x height cells (not 0),
     and values −1..100 in a message, int8 otherwise. ``what`` names the map in errors."""
+    if isinstance(m, (str, bytes, os.PathLike)):
+        raise AlconError(f"the {what} is a path ({os.fsdecode(m)}), not an occupancy grid: read it with alcon.read_ros_map")
     info = getattr(m, "info", None)
     message = info is not None
     width: int | None
@@ -145,7 +148,7 @@ def read_occupancy(m: Any, what: str = "map") -> OccupancyMap:
         raise AlconError(f"the {what} is empty ({width} x {height} cells)")
     data = np.frombuffer(raw, dtype=np.int8) if isinstance(raw, (bytes, bytearray, memoryview)) else np.asarray(raw)
     if data.dtype.kind not in "iub":
-        raise AlconError(f"the {what}'s data must be integer occupancy (-1 unknown, 0..100), got {data.dtype}")
+        raise AlconError(f"the {what}'s data must be integer occupancy (-1 unknown, 0..100), got {data.dtype}: {INT8_FIX}")
     if data.ndim == 1:
         if width is None or height is None:
             raise AlconError(f"the {what}'s data is flat: width and height are needed")
