@@ -10,36 +10,44 @@ from pathlib import Path
 from alcon import __version__
 from alcon.errors import AlconError
 
-DEFAULT_PROCEDURAL_HOMES = 16
 DEFAULT_EPISODES = 20
 
 
-def _k_range_options(p: argparse.ArgumentParser) -> None:
-    """``--k-min`` and ``--k-max``, with the protocol's defaults (SPEC §4.5)."""
+def _k_range_options(p: argparse.ArgumentParser, unset: bool = False) -> None:
+    """``--k-min`` and ``--k-max``, with the protocol's defaults (SPEC §4.5); ``unset`` leaves them
+    None when not given, for :func:`_protocol` to take from the suite."""
     from alcon.sim.episodes import EpisodeConfig
 
     d = EpisodeConfig()
-    p.add_argument("--k-min", type=float, default=d.k_min_m, metavar="M",
+    p.add_argument("--k-min", type=float, default=None if unset else d.k_min_m, metavar="M",
                    help=f"lower bound of the prior uncertainty K (m; default {d.k_min_m:g})")
-    p.add_argument("--k-max", type=float, default=d.k_max_m, metavar="M",
+    p.add_argument("--k-max", type=float, default=None if unset else d.k_max_m, metavar="M",
                    help=f"upper bound of the prior uncertainty K (m; default {d.k_max_m:g})")
 
 
+_PROTOCOL_FIELDS: dict[str, str] = {
+    "k_min": "k_min_m", "k_max": "k_max_m", "prior_failure_rate": "prior_failure_rate", "targets": "n_targets",
+    "prior": "prior_model",
+}
+"""Protocol options and the :class:`~alcon.sim.episodes.EpisodeConfig` fields they set."""
+
+
 def _protocol_options(p: argparse.ArgumentParser) -> None:
-    """The episode protocol's options, shared by every command that draws episodes."""
+    """The episode protocol's options, shared by every command that draws episodes. They default to
+    None: :func:`_protocol` fills what is not given from the suite (the paper's defaults, shown)."""
     from alcon.sim.episodes import PRIOR_MODELS, EpisodeConfig
     from alcon.sim.robot import RobotModel
 
     d = EpisodeConfig()
-    _k_range_options(p)
-    p.add_argument("--prior-failure-rate", type=float, default=d.prior_failure_rate, metavar="P",
+    _k_range_options(p, unset=True)
+    p.add_argument("--prior-failure-rate", type=float, default=None, metavar="P",
                    help=f"probability of a catastrophic prior failure (default {d.prior_failure_rate:g})")
-    p.add_argument("--targets", type=int, default=d.n_targets, metavar="N",
+    p.add_argument("--targets", type=int, default=None, metavar="N",
                    help=f"candidate PVPs per episode; reaching any is success (default {d.n_targets})")
-    p.add_argument("--prior", choices=PRIOR_MODELS, default=d.prior_model,
+    p.add_argument("--prior", choices=PRIOR_MODELS, default=None,
                    help=f"drift model of the prior map: rigid (the paper table's) or mapped (a SLAM map built along a "
                         f"drifting route; K from its covariance) (default {d.prior_model})")
-    p.add_argument("--change-rate", type=float, default=d.change.rate, metavar="P",
+    p.add_argument("--change-rate", type=float, default=None, metavar="P",
                    help=f"how much the world changed since the prior: the probability that a door closes, the share "
                         f"of furniture moved or removed and that a candidate is sealed off (default {d.change.rate:g})")
     p.add_argument("--robot-radius", type=float, default=RobotModel().radius_m, metavar="M",
@@ -47,16 +55,21 @@ def _protocol_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-furnish", action="store_true", help="do not add furniture to real maps")
 
 
-def _protocol(args: argparse.Namespace):  # -> tuple[EpisodeConfig, int | None, RobotModel]
-    """The episode protocol, furnish seed and robot of the options of :func:`_protocol_options`."""
+def _protocol(args: argparse.Namespace, base=None):  # (…, EpisodeConfig | None) -> tuple[EpisodeConfig, int | None, RobotModel]
+    """The episode protocol, furnish seed and robot of the options of :func:`_protocol_options`:
+    ``base`` (a suite's protocol; default the paper's) with every option given on top."""
+    from dataclasses import replace
+
     from alcon.sim.episodes import EpisodeConfig
     from alcon.sim.robot import RobotModel
     from alcon.world.catalog import DEFAULT_FURNISH_SEED
     from alcon.world.change import ChangeConfig
 
+    given = {name: getattr(args, option) for option, name in _PROTOCOL_FIELDS.items() if getattr(args, option) is not None}
     try:
-        episode = EpisodeConfig(k_min_m=args.k_min, k_max_m=args.k_max, prior_failure_rate=args.prior_failure_rate,
-                                n_targets=args.targets, prior_model=args.prior, change=ChangeConfig(rate=args.change_rate))
+        episode = replace(base if base is not None else EpisodeConfig(), **given)
+        if args.change_rate is not None:
+            episode = replace(episode, change=ChangeConfig(rate=args.change_rate))
         robot = RobotModel(radius_m=args.robot_radius)
     except ValueError as err:
         raise AlconError(str(err)) from None
@@ -82,9 +95,20 @@ def _plugins(args: argparse.Namespace) -> tuple[str, ...]:
 
 def _run_options(p: argparse.ArgumentParser, planners: str, out: str) -> None:
     """The options shared by ``benchmark`` and ``study``."""
+    from alcon.eval.suites import DATA_DIR_ENV, SUITES
+
+    paper = SUITES["paper"]
+    p.add_argument("--suite", choices=tuple(SUITES), default=paper.name,
+                   help="a named protocol and its workspaces (SPEC §15): paper (the paper table's, on "
+                        f"{paper.procedural_homes} procedural homes) or ld-alc (mapped prior, change rate 0.3, 2 candidates, "
+                        "start 8-40 m, 100 decisions or 250 m, on building floors, logs and procedural office floors); "
+                        "the options below override it (default paper)")
+    p.add_argument("--data-dir", default=None, metavar="DIR",
+                   help=f"the data folder a suite's data sets and logs come from (default ${DATA_DIR_ENV}; without one, "
+                        "ld-alc runs on procedural office floors only)")
     p.add_argument("--workspaces", nargs="+", metavar="PATH", default=None,
-                   help=f"map YAML files or folders of them, or procedural:<seed> and procedural-building:<seed> names "
-                        f"(default: {DEFAULT_PROCEDURAL_HOMES} procedural homes)")
+                   help="map YAML files or folders of them, or procedural:<seed> and procedural-building:<seed> names "
+                        "(default: the suite's)")
     p.add_argument("--planners", default=planners, help=f"comma-separated planner names (default: {planners})")
     _plugin_option(p)
     p.add_argument("--episodes", type=int, default=DEFAULT_EPISODES, help="number of episodes, each run by every planner")
@@ -111,8 +135,8 @@ def _benchmark_config(args: argparse.Namespace):  # -> alcon.eval.benchmark.Benc
     """Check the shared options and every map, before anything is written."""
     from alcon.eval.benchmark import BenchmarkConfig
     from alcon.eval.runner import RunConfig
+    from alcon.eval.suites import data_dir, suite, suite_workspaces
     from alcon.planners.registry import parse_planners
-    from alcon.world.catalog import procedural_names
 
     if args.episodes < 1:
         raise AlconError(f"--episodes must be >= 1, got {args.episodes}")
@@ -120,18 +144,19 @@ def _benchmark_config(args: argparse.Namespace):  # -> alcon.eval.benchmark.Benc
         raise AlconError(f"--workers must be >= 1, got {args.workers}")
     plugins = _plugins(args)
     planners = parse_planners(args.planners)
+    chosen = suite(args.suite)
+    episode, furnish_seed, robot = _protocol(args, chosen.episode)
     if args.workspaces:
         from alcon.world.catalog import workspace_names
 
         names = tuple(workspace_names(args.workspaces))
     else:
-        names = tuple(procedural_names(DEFAULT_PROCEDURAL_HOMES))
-    episode, furnish_seed, robot = _protocol(args)
-    _check_workspaces(names)
+        names = suite_workspaces(chosen, data_dir(args.data_dir))
+    _check_workspaces(names, robot.radius_m)
     return BenchmarkConfig(
         run=RunConfig(names, args.seed, episode, furnish_seed, robot, plugins), planners=planners, episodes=args.episodes,
         out=args.out, backend=args.backend, workers=args.workers, resume=args.resume,
-        ray_address=args.address, progress=not args.quiet,
+        ray_address=args.address, progress=not args.quiet, suite=chosen.name,
     )
 
 
@@ -152,7 +177,7 @@ def _benchmark(args: argparse.Namespace) -> int:
 def _add_study(sub: argparse._SubParsersAction) -> None:
     from alcon.planners.registry import PLANNER_NAMES, RULE_VARIANTS
 
-    p = sub.add_parser("study", help="the SPL-vs-K sweep, the prior-failure and the drift-model studies, with reports and figures",
+    p = sub.add_parser("study", help="the K sweep, the prior-failure, the drift-model and the change studies, with reports and figures",
                        description="Run a study: several benchmarks or a binned analysis, written as report.md plus PNG figures.")
     studies = p.add_subparsers(dest="study", metavar="STUDY", required=True)
     # alcon is alcon:inverse-variance (the calibrated rule), so that variant is not run twice
@@ -173,6 +198,14 @@ def _add_study(sub: argparse._SubParsersAction) -> None:
                                        "planner, and SPL per K bin; --prior is ignored (both models run).")
     _run_options(d, "rf,nf,alc,alcon,alcon+,oracle-map", "alcon-drift")
     d.set_defaults(func=_study_drift)
+    c = studies.add_parser("change", help="SPL per planner in worlds changed since the prior: paired CIs against rate 0",
+                           description="One benchmark per change rate on the same seed (the same targets, starts and priors): "
+                                       "SPL per planner, the paired rate p − rate 0 per planner, the doors closed per episode "
+                                       "and the candidates blocked per multi-PVP episode; --change-rate is ignored.")
+    _run_options(c, "rf,nf,alc,alcon,alcon+,oracle-map", "alcon-change")
+    c.add_argument("--rates", default="0,0.2,0.4", metavar="P,P,...",
+                   help="comma-separated change rates; rate 0 is always run, as the reference (default: 0,0.2,0.4)")
+    c.set_defaults(func=_study_change)
 
 
 def _study_k(args: argparse.Namespace) -> int:
@@ -195,6 +228,19 @@ def _study_failure(args: argparse.Namespace) -> int:
     return 0
 
 
+def _study_change(args: argparse.Namespace) -> int:
+    from alcon.eval.study import change
+
+    try:
+        rates = [float(r) for r in args.rates.split(",") if r.strip()]
+    except ValueError:
+        raise AlconError(f"--rates must be comma-separated numbers, got '{args.rates}'") from None
+    if not rates or any(not 0.0 <= r <= 1.0 for r in rates):
+        raise AlconError(f"--rates must be change rates in [0, 1], got '{args.rates}'")
+    print(f"report: {change(_benchmark_config(args), rates)}")
+    return 0
+
+
 def _study_drift(args: argparse.Namespace) -> int:
     from alcon.eval.study import drift
 
@@ -213,7 +259,7 @@ def _add_calibrate(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--episodes", type=int, default=d.episodes, help=f"calibration episodes (default {d.episodes})")
     p.add_argument("--homes", type=int, default=d.homes, help=f"procedural homes to draw them from (default {d.homes})")
     p.add_argument("--first-home", type=int, default=d.first_home, metavar="SEED",
-                   help=f"seed of the first home, at least {DEFAULT_PROCEDURAL_HOMES} (default {d.first_home})")
+                   help=f"seed of the first home, past the benchmark's homes (default {d.first_home})")
     p.add_argument("--seed", type=int, default=d.seed, help=f"seed of the episode draws (default {d.seed})")
     _k_range_options(p)
     p.add_argument("--backend", choices=("serial", "process"), default=d.backend, help="how episodes are run")
@@ -259,20 +305,20 @@ def _calibrate(args: argparse.Namespace) -> int:
     return 0
 
 
-def _check_workspaces(names: Sequence[str]) -> None:
+def _check_workspaces(names: Sequence[str], radius_m: float) -> None:
     """Open every workspace up front, so a bad map is refused before any output is written.
 
     Unfurnished: furnishing cannot fail on a map that loads, and it is three quarters of the cost
     (2.6 of 3.3 s for the 300 shared apartments), which every worker pays again anyway.
     """
     from alcon.world.catalog import open_workspace
-    from alcon.world.traversability import ROBOT_RADIUS_M, traversable_mask
+    from alcon.world.traversability import traversable_mask
 
     for name in names:
         ws = open_workspace(name, None)
-        if not traversable_mask(ws.grid).any():
+        if not traversable_mask(ws.grid, radius_m).any():
             raise AlconError(
-                f"map has no traversable cell (no free cell {ROBOT_RADIUS_M} m clear of walls and unknown space)", source=name
+                f"map has no traversable cell (no free cell {radius_m:g} m clear of walls and unknown space)", source=name
             )
 
 
@@ -336,8 +382,8 @@ def _render(args: argparse.Namespace) -> int:
     planner = names[0]
     if args.size < 64:
         raise AlconError(f"--size must be >= 64, got {args.size}")
-    _check_workspaces([args.workspace])
     config = _episode_run(args, args.workspace)
+    _check_workspaces([args.workspace], config.robot.radius_m)
     spec = episode_spec(config, args.episode)
     if spec is None:
         raise AlconError("no solvable episode (start and target) on this workspace", source=args.workspace)
@@ -447,7 +493,7 @@ def _maps_prior(args: argparse.Namespace) -> int:
     if args.episode < 0:
         raise AlconError(f"--episode must be >= 0, got {args.episode}")
     furnish_seed = None if args.no_furnish else DEFAULT_FURNISH_SEED
-    _check_workspaces([args.workspace])
+    _check_workspaces([args.workspace], RunConfig((args.workspace,)).robot.radius_m)
     if args.k is None:
         config = EpisodeConfig(prior_failure_rate=args.prior_failure_rate, prior_model=args.prior)
     else:

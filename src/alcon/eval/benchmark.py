@@ -67,6 +67,9 @@ class BenchmarkConfig:
     ray_address: str | None = None
     """Address of a running Ray cluster; None starts a local one."""
     progress: bool = True
+    suite: str | None = None
+    """The named protocol the run started from (``--suite``), recorded in ``summary.json``; None for a run
+    configured in Python."""
     """Show a tqdm progress bar."""
 
 
@@ -133,10 +136,7 @@ def strict_json(value: object) -> object:
 
 def _fingerprint(config: BenchmarkConfig) -> str:
     """What must match for ``--resume`` to continue a run."""
-    run = asdict(config.run)
-    if not run["plugins"]:
-        del run["plugins"]  # a run without plugins keeps the fingerprint it had before there were any
-    return json.dumps({"run": run, "planners": config.planners, "episodes": config.episodes}, sort_keys=True)
+    return json.dumps({"run": asdict(config.run), "planners": config.planners, "episodes": config.episodes}, sort_keys=True)
 
 
 def group_by_workspace(run: RunConfig, jobs: Sequence[Job]) -> list[Job]:
@@ -261,6 +261,9 @@ def run_benchmark(config: BenchmarkConfig) -> Summary:
         "skipped_episodes": len(skipped),
         "calibration": calibration,
         "oracles": [p for p in config.planners if needs_truth(p)],
+        "suite": config.suite,
+        "protocol": asdict(ep),
+        "robot": asdict(config.run.robot),
     }
     summary = build_summary(header, config.planners, rows)
     # Both outputs are written to a temporary file and renamed into place (alcon._io): a kill

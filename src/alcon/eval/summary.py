@@ -26,7 +26,7 @@ import statistics
 import zlib
 from collections.abc import Sequence
 from pathlib import PurePath
-from typing import TypedDict
+from typing import Any, TypedDict
 
 import numpy as np
 
@@ -83,6 +83,12 @@ class SummaryHeader(TypedDict):
     oracles: list[str]
     """The run's planners that are told the episode's truth (``needs_truth``): references, never the
     best planner of the printed comparison."""
+    suite: str | None
+    """The named protocol the run started from (``--suite``), or None."""
+    protocol: dict[str, Any]
+    """The whole episode protocol (:class:`~alcon.sim.episodes.EpisodeConfig` as a dict)."""
+    robot: dict[str, Any]
+    """The robot model (:class:`~alcon.sim.robot.RobotModel` as a dict)."""
 
 
 class PlannerSummary(TypedDict):
