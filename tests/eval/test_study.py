@@ -1,18 +1,30 @@
-"""``alcon study``: the K sweep, the prior-failure and the drift study on a small run (SPEC §11, §12, §4.1)."""
+"""``alcon study``: the K sweep, the prior-failure, the drift and the change study on a small run (SPEC §11, §12, §4.1, §4.2)."""
 
 from __future__ import annotations
 
 import json
 import math
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from alcon.eval.benchmark import BenchmarkConfig
+from alcon.eval.benchmark import BenchmarkConfig, run_benchmark
 from alcon.eval.runner import RunConfig
 from alcon.eval.store import EpisodeStore
-from alcon.eval.study import drift, drift_bins, drift_pairs, k_sweep, prior_facts, prior_failure, w_alc_curves
+from alcon.eval.study import (
+    change,
+    change_facts,
+    change_pairs,
+    drift,
+    drift_bins,
+    drift_pairs,
+    k_sweep,
+    prior_facts,
+    prior_failure,
+    w_alc_curves,
+)
 from alcon.learning.calibration import Calibration, CalibrationBin
 from alcon.learning.fusion import RULES
 from alcon.sim.episodes import EpisodeConfig
@@ -218,3 +230,81 @@ def test_drift_runs_both_models_on_the_same_episodes(tmp_path: Path) -> None:
     pytest.importorskip("matplotlib")
     assert (tmp_path / "d" / "spl_by_model.png").is_file() and "![spl_by_model.png](spl_by_model.png)" in text
     assert (tmp_path / "d" / "spl_vs_k_by_model.png").is_file()
+
+
+def test_change_pairs_are_rate_minus_rate_zero_on_common_episodes(make_row) -> None:
+    base = [make_row(episode=e, planner="rf", spl=s) for e, s in [(0, 0.8), (1, 0.4), (2, 0.6)]]
+    changed = [make_row(episode=e, planner="rf", spl=s) for e, s in [(0, 0.5), (1, 0.4)]]
+    (rf,) = change_pairs(["rf"], base, changed, 0.4)
+    # episodes 0 and 1: (0.5 - 0.8 + 0.4 - 0.4) / 2 = -0.15; episode 2 has no changed row
+    assert (rf["planner"], rf["a"], rf["b"], rf["n"]) == ("rf", "rate-0.4", "rate-0", 2)
+    assert rf["delta_spl"] == pytest.approx(-0.15)
+    assert rf["ci95"][0] == pytest.approx(-0.3) and rf["ci95"][1] == pytest.approx(0.0)
+
+
+def test_change_facts_count_each_episode_once_and_blocked_per_multi_pvp_episode(make_row) -> None:
+    rows = [make_row(episode=0, planner="rf", n_targets=2, doors_closed=3, objects_moved=4, candidates_blocked=1),
+            make_row(episode=0, planner="nf", n_targets=2, doors_closed=3, objects_moved=4, candidates_blocked=1),
+            make_row(episode=1, planner="rf", n_targets=1, doors_closed=1, objects_moved=0, candidates_blocked=0),
+            make_row(episode=2, planner="rf", n_targets=3, doors_closed=2, objects_moved=2, candidates_blocked=0)]
+    assert change_facts(rows) == {"episodes": 3, "doors_closed_mean": 2.0, "objects_moved_mean": 2.0,
+                                  "multi_pvp_episodes": 2, "candidates_blocked_mean": 0.5}
+    assert change_facts(rows[2:3])["candidates_blocked_mean"] is None
+    assert change_facts([])["doors_closed_mean"] is None
+
+
+@pytest.mark.slow
+def test_change_runs_every_rate_on_the_same_episodes_and_rate_zero_is_a_plain_benchmark(tmp_path: Path) -> None:
+    report = change(config(tmp_path / "c", 2, n_targets=2))
+    assert report == tmp_path / "c" / "report.md"
+    text = report.read_text()
+    rows = {r: EpisodeStore(tmp_path / "c" / f"rate-{r:g}" / "episodes.sqlite") for r in (0.0, 0.2, 0.4)}
+    try:
+        got = {r: s.rows() for r, s in rows.items()}
+    finally:
+        for s in rows.values():
+            s.close()
+    run_benchmark(config(tmp_path / "plain", 2, n_targets=2))
+    plain = EpisodeStore(tmp_path / "plain" / "episodes.sqlite")
+    try:
+        reference = plain.rows()
+    finally:
+        plain.close()
+
+    def timeless(r):
+        return replace(r, decision_ms_median=0.0)
+
+    assert [timeless(r) for r in got[0.0]] == [timeless(r) for r in reference]
+    assert all((r.doors_closed, r.objects_moved, r.candidates_blocked) == (0, 0, 0) for r in got[0.0])
+
+    def where(r):
+        return (r.episode, r.planner, r.workspace, r.start_x, r.start_y, r.target_id, r.pvp_x, r.k_m)
+
+    assert [where(r) for r in got[0.0]] == [where(r) for r in got[0.2]] == [where(r) for r in got[0.4]]
+    assert sum(r.doors_closed + r.objects_moved for r in got[0.4]) > 0
+
+    def refuse(token: str) -> float:
+        raise AssertionError(f"change.json holds {token}: not strict JSON")
+
+    record = json.loads((tmp_path / "c" / "change.json").read_text(), parse_constant=refuse)
+    assert record["rates"] == [0.0, 0.2, 0.4] and list(record["by_rate"]) == ["rate-0", "rate-0.2", "rate-0.4"]
+    assert "| planner | rate 0 | rate 0.2 | rate 0.4 |" in text
+    for r in (0.0, 0.2, 0.4):
+        facts = record["by_rate"][f"rate-{r:g}"]["changed"]
+        assert facts == change_facts(got[r])
+        assert facts["multi_pvp_episodes"] == 2
+        line = row_line(text, f"{r:g}")
+        assert line == (f"| {r:g} | 2 | {facts['doors_closed_mean']:.2f} | {facts['objects_moved_mean']:.2f} | 2 | "
+                        f"{facts['candidates_blocked_mean']:.2f} |")
+        for p in PLANNERS:
+            mine = record["by_rate"][f"rate-{r:g}"]["planners"][p]
+            assert mine["spl"] == pytest.approx(np.mean([x.spl for x in got[r] if x.planner == p]))
+            s = f"{mine['spl']:.3f} [{mine['spl_ci95'][0]:.3f}, {mine['spl_ci95'][1]:.3f}]"
+            assert s in row_line(text, p, "## SPL per planner (95% bootstrap CI)")
+    for r in (0.2, 0.4):
+        for d in record["paired"][f"rate-{r:g}"]:
+            assert (d["a"], d["b"], d["n"]) == (f"rate-{r:g}", "rate-0", 2)
+            lo, hi = d["ci95"]
+            assert f"| {d['planner']} | {r:g} | {d['delta_spl']:+.3f} | [{lo:+.3f}, {hi:+.3f}] | 2 |" in text
+    pytest.importorskip("matplotlib")
+    assert (tmp_path / "c" / "spl_vs_change.png").is_file() and "![spl_vs_change.png](spl_vs_change.png)" in text

@@ -10,13 +10,14 @@ from PIL import Image
 
 from alcon.cli import main
 from alcon.errors import AlconError
-from alcon.eval.runner import RunConfig, episode_spec, run_episode, scene_for
+from alcon.eval.runner import RunConfig, episode_scene, episode_spec, run_episode, scene_for
 from alcon.planners.registry import PLANNER_NAMES
 from alcon.planning.decision import Decision
 from alcon.sim.episodes import EpisodeConfig
 from alcon.sim.prior import Prior
 from alcon.sim.simulation import Simulation
 from alcon.viz import render
+from alcon.world.change import ChangeConfig
 from alcon.world.grid import FREE, OCCUPIED, Grid
 
 HOME = "procedural:0"
@@ -211,3 +212,42 @@ def test_overlay_crop_holds_the_earlier_route():
     for poses in (spec.traversal.true_poses, spec.traversal.estimated_poses):
         cells = scene.grid.world_to_cell(np.array([p[:2] for p in poses]))
         assert (cells[:, 0] >= r0).all() and (cells[:, 0] < r1).all() and (cells[:, 1] >= c0).all() and (cells[:, 1] < c1).all()
+
+
+def test_changed_world_marks_closed_doors_and_moved_objects():
+    """Procedural home 0, episode 0 at change rate 0.4 closes 2 doors (17 cells), moves 4 objects
+    and removes 2: the door cells show DOOR_CLOSED over the scanned map, every moved or removed
+    object's boxes are drawn in MOVED and a removed box is crossed at its centre."""
+    config = RunConfig((HOME,), 0, EpisodeConfig(change=ChangeConfig(rate=0.4)))
+    spec = episode_spec(config, 0)
+    record = spec.change
+    assert record is not None and record.n_doors_closed == 2 and len(record.closed_cells) == 17
+    assert [m.new_bounds_xy is None for m in record.objects] == [False, False, False, False, True, True]
+    scene = episode_scene(spec, config.episode, config.furnish_seed, config.robot)
+    sim = Simulation(scene, spec, config.episode, np.random.default_rng(0))
+    sim.scan()
+    state = render.snapshot(sim, None, None)
+    canvas = render.EpisodeCanvas(scene, spec, spec.prior(scene_for(HOME, config.furnish_seed, config.robot)), "x")
+    raster = canvas._raster(state)
+    doors = record.closed_cells
+    assert (raster[doors[:, 0], doors[:, 1]] == render.DOOR_CLOSED).all()
+    assert (raster == render.DOOR_CLOSED).all(axis=-1).sum() == len(np.unique(doors, axis=0))
+    assert (scene.grid.cells[doors[:, 0], doors[:, 1]] == OCCUPIED).all()  # the truth is the world now
+    image = np.asarray(canvas._map_image(state))
+    moved = (image == render.MOVED).all(axis=-1)
+    for m in record.objects:
+        for bounds in (m.old_bounds_xy, m.new_bounds_xy):
+            if bounds is None:
+                continue
+            u0, v0, u1, v1 = (int(round(v)) for v in canvas._box_px(bounds))
+            assert moved[max(v0 - 2, 0) : v1 + 3, max(u0 - 2, 0) : u1 + 3].any()
+        if m.new_bounds_xy is None:
+            u0, v0, u1, v1 = canvas._box_px(m.old_bounds_xy)
+            u, v = int((u0 + u1) / 2), int((v0 + v1) / 2)
+            assert moved[v - 1 : v + 2, u - 1 : u + 2].any()  # the cross meets at the centre
+    assert canvas.legend[-1] == render.CHANGE_LEGEND
+    frame = canvas.draw(state)
+    plain = render.EpisodeCanvas(scene, replace(spec, change=None), canvas.prior, "x")
+    assert render.CHANGE_LEGEND not in plain.legend
+    assert frame.shape[0] == plain.draw(state).shape[0] + render.EpisodeCanvas.LEGEND_PX
+    assert not (plain._raster(state) == render.DOOR_CLOSED).all(axis=-1).any()

@@ -10,6 +10,9 @@
 * ``drift``: one benchmark per drift model (``rigid``, ``mapped``: SPEC §4.12, §4.1) on the same
   episodes' seeds; SPL per planner under each, the paired ``mapped − rigid`` per planner (episodes
   pair by index: the models share targets and starts) and SPL per K bin under each.
+* ``change``: one benchmark per change rate (default 0, 0.2, 0.4: SPEC §4.2) on the same seed;
+  SPL per planner at each, the paired ``rate p − rate 0`` per planner and what changed (doors
+  closed per episode, candidates blocked per multi-PVP episode).
 * ``calibrate`` (:func:`calibrate`): σ_ON and σ_ALC(K) of :mod:`alcon.learning.calibration`, measured
   on procedural homes that no benchmark uses.
 
@@ -417,6 +420,143 @@ def drift(config: BenchmarkConfig) -> Path:
     report = out / "report.md"
     atomic_write_text(report, "\n".join(lines) + "\n")
     atomic_write_text(out / "drift.json", json.dumps(strict_json(record), indent=1, allow_nan=False) + "\n")
+    return report
+
+
+CHANGE_RATES: tuple[float, ...] = (0.0, 0.2, 0.4)
+"""The change study's default rates p (SPEC §4.2)."""
+
+
+def rate_label(rate: float) -> str:
+    """A change rate's name in the study's tables, JSON keys and folders: ``rate-0.2``."""
+    return f"rate-{rate:g}"
+
+
+def change_pairs(planners: Sequence[str], base: Sequence[EpisodeRow], other: Sequence[EpisodeRow], rate: float) -> list[dict[str, Any]]:
+    """Per planner, the paired SPL difference ``rate p − rate 0`` over the episodes both rates ran:
+    ``{"planner", "a", "b", "delta_spl", "ci95", "n"}``. The change is drawn after the episode, so
+    the rates share every episode's target and start and an episode index names one pair; one fixed
+    bootstrap stream per planner and rate."""
+    out: list[dict[str, Any]] = []
+    for p in planners:
+        a = {r.episode: r.spl for r in other if r.planner == p}
+        b = {r.episode: r.spl for r in base if r.planner == p}
+        common = sorted(set(a) & set(b))
+        stream = np.random.default_rng(zlib.crc32("|".join(("change", p, f"{rate:g}")).encode()))
+        delta, (lo, hi) = paired_delta([a[e] for e in common], [b[e] for e in common], stream)
+        out.append({"planner": p, "a": rate_label(rate), "b": rate_label(0.0), "delta_spl": delta, "ci95": [lo, hi], "n": len(common)})
+    return out
+
+
+def change_facts(rows: Sequence[EpisodeRow]) -> dict[str, float | int | None]:
+    """What changed over one rate's episodes (one row each, the first planner's; the change is the
+    episode's, not the planner's): ``episodes``, mean doors closed and objects moved per episode,
+    the episodes with two or more candidates and their mean candidates blocked (None without any)."""
+    first: dict[int, EpisodeRow] = {}
+    for r in rows:
+        first.setdefault(r.episode, r)
+    mine = list(first.values())
+    multi = [r.candidates_blocked for r in mine if r.n_targets >= 2]
+    return {"episodes": len(mine),
+            "doors_closed_mean": float(np.mean([r.doors_closed for r in mine])) if mine else None,
+            "objects_moved_mean": float(np.mean([r.objects_moved for r in mine])) if mine else None,
+            "multi_pvp_episodes": len(multi),
+            "candidates_blocked_mean": float(np.mean(multi)) if multi else None}
+
+
+def _change_figure(path: Path, planners: Sequence[str], rates: Sequence[float], summaries: dict[float, Summary]) -> None:
+    """SPL per planner against the change rate, 95% bootstrap bands; ImportError without matplotlib."""
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(6.5, 3.4))
+    ax = fig.add_subplot()
+    for p in planners:
+        s = [summaries[r]["planners"][p] for r in rates]
+        spl = np.array([x["spl"] for x in s], dtype=float)
+        ci = np.array([[np.nan if v is None else v for v in x["spl_ci95"]] for x in s], dtype=float).reshape(-1, 2)
+        ax.plot(rates, spl, marker="o", label=p)
+        ax.fill_between(rates, ci[:, 0], ci[:, 1], alpha=0.15)
+    ax.set_xticks(list(rates), [f"{r:g}" for r in rates])
+    ax.set_xlabel("change rate p (doors closed, objects moved, candidates sealed)")
+    ax.set_ylabel("SPL")
+    ax.grid(axis="y", alpha=0.3)
+    ax.set_title("SPL against the change rate (same episodes; 95% bootstrap bands)", fontsize=9)
+    ax.legend(fontsize=7, loc="center left", bbox_to_anchor=(1.0, 0.5), frameon=False)
+    fig.tight_layout()
+    save_png(fig, path)
+
+
+def change(config: BenchmarkConfig, rates: Sequence[float] = CHANGE_RATES) -> Path:
+    """Run the same episodes in worlds changed at each rate (SPEC §4.2); returns the report's path.
+
+    One benchmark per rate (``rate-<p>/`` below ``config.out``, each resumable) with the run's
+    seed: the change is drawn from its own stream after the episode, so every rate has the same
+    targets, starts and priors, and each planner's SPL pairs by episode with rate 0's
+    (:func:`change_pairs`; rate 0 is run even when not asked for). ``change.json`` (strict JSON)
+    holds per rate the planners' SPL and CIs, what changed (:func:`change_facts`) and the pairs.
+    The run's own change rate is ignored.
+    """
+    out = ensure_writable_dir(config.out)
+    rates = sorted({0.0, *(float(r) for r in rates)})
+    summaries: dict[float, Summary] = {}
+    rows: dict[float, list[EpisodeRow]] = {}
+    for rate in rates:
+        episode = replace(config.run.episode, change=replace(config.run.episode.change, rate=rate))
+        where = out / rate_label(rate)
+        summaries[rate] = run_benchmark(replace(config, run=replace(config.run, episode=episode), out=where))
+        rows[rate] = _rows(where)
+    planners = list(config.planners)
+    pairs = {r: change_pairs(planners, rows[0.0], rows[r], r) for r in rates if r != 0.0}
+    facts = {r: change_facts(rows[r]) for r in rates}
+    s0 = summaries[0.0]
+
+    def num(v: object, fmt: str) -> str:
+        return "–" if v is None else format(v, fmt)
+
+    lines = ["# alcon study change", "",
+             f"The same {s0['episodes']} episodes (seed {s0['seed']}, {len(s0['workspaces'])} workspace(s)) in the world of "
+             "the prior (rate 0) and in worlds changed since it at rate p: each door closes with probability p, a share p "
+             "of the movable objects is moved or removed and each candidate is sealed off with probability p (SPEC §4.2). "
+             "The prior always shows the old world; the targets and starts are the same at every rate, so each planner's "
+             "SPL is paired by episode with rate 0.", "",
+             "## What changed", "",
+             "| rate | episodes | doors closed per episode | objects moved per episode | multi-PVP episodes | "
+             "candidates blocked per multi-PVP episode |",
+             "|---|---|---|---|---|---|"]
+    for r in rates:
+        f = facts[r]
+        lines.append(f"| {r:g} | {f['episodes']} | {num(f['doors_closed_mean'], '.2f')} | {num(f['objects_moved_mean'], '.2f')} | "
+                     f"{f['multi_pvp_episodes']} | {num(f['candidates_blocked_mean'], '.2f')} |")
+    lines += ["", "## SPL per planner (95% bootstrap CI)", "",
+              "| planner | " + " | ".join(f"rate {r:g}" for r in rates) + " |", "|---|" + "---|" * len(rates)]
+    for p in planners:
+        cells = [f"{summaries[r]['planners'][p]['spl']:.3f} [{summaries[r]['planners'][p]['spl_ci95'][0]:.3f}, "
+                 f"{summaries[r]['planners'][p]['spl_ci95'][1]:.3f}]" for r in rates]
+        lines.append(f"| {p} | " + " | ".join(cells) + " |")
+    lines += ["", "## Paired difference against rate 0", "",
+              "| planner | rate | rate p − rate 0 | paired 95% CI | n |", "|---|---|---|---|---|"]
+    for p in planners:
+        for r, ds in pairs.items():
+            d = next(x for x in ds if x["planner"] == p)
+            lo, hi = d["ci95"]
+            lines.append(f"| {p} | {r:g} | {d['delta_spl']:+.3f} | [{lo:+.3f}, {hi:+.3f}] | {d['n']} |")
+    lines += ["", "Each rate's full report: " + ", ".join(f"[{rate_label(r)}/report.md]({rate_label(r)}/report.md)" for r in rates) + "."]
+    try:
+        _change_figure(out / "spl_vs_change.png", planners, rates, summaries)
+        lines += ["", "![spl_vs_change.png](spl_vs_change.png)"]
+    except ImportError:
+        pass
+    record = {
+        "seed": s0["seed"], "episodes": s0["episodes"], "workspaces": s0["workspaces"], "planners": planners, "rates": rates,
+        "by_rate": {rate_label(r): {"rate": r, "changed": facts[r],
+                                    "planners": {p: {k: summaries[r]["planners"][p][k] for k in ("n", "spl", "spl_ci95")}
+                                                 for p in planners}}
+                    for r in rates},
+        "paired": {rate_label(r): ds for r, ds in pairs.items()},
+    }
+    report = out / "report.md"
+    atomic_write_text(report, "\n".join(lines) + "\n")
+    atomic_write_text(out / "change.json", json.dumps(strict_json(record), indent=1, allow_nan=False) + "\n")
     return report
 
 

@@ -65,6 +65,9 @@ def add_ros_commands(sub: argparse._SubParsersAction) -> None:
     s.add_argument("--prior", choices=PRIOR_MODELS, default=EpisodeConfig().prior_model,
                    help=f"drift model of the prior map: rigid (the paper table's) or mapped (a SLAM map built along a drifting "
                         f"route; K from its covariance) (default {EpisodeConfig().prior_model})")
+    s.add_argument("--change-rate", type=float, default=EpisodeConfig().change.rate, metavar="P",
+                   help=f"how much the world changed since the prior (SPEC §4.2): the probability that a door closes, the "
+                        f"share of furniture moved or removed and that a candidate is sealed off (default {EpisodeConfig().change.rate:g})")
     s.add_argument("--no-furnish", action="store_true", help="do not add furniture to real maps")
     s.add_argument("ros_args", nargs="*", metavar="NAME:=VALUE", help=_REMAP_HELP)
     s.set_defaults(func=_ros_sim)
@@ -87,10 +90,12 @@ def _ros_sim(args: argparse.Namespace) -> int:
     from alcon.eval.runner import RunConfig
     from alcon.sim.episodes import EpisodeConfig
     from alcon.world.catalog import DEFAULT_FURNISH_SEED, open_workspace
+    from alcon.world.change import ChangeConfig
 
     remaps = _remaps(args.ros_args)
     if args.episode < 0:
         raise AlconError(f"--episode must be >= 0, got {args.episode}")
+    episode = EpisodeConfig(prior_model=args.prior, change=ChangeConfig(rate=args.change_rate))  # a bad rate: one line
     out: Path = args.out
     if out.is_dir() or not out.parent.is_dir():
         raise AlconError("cannot write the row here (not a file in an existing folder)", out)
@@ -109,7 +114,7 @@ def _ros_sim(args: argparse.Namespace) -> int:
 
     init_ros("alcon_sim", remaps, anonymous=True)
     config = sim_config_from_params(rospy.get_param)
-    run = RunConfig((args.workspace,), args.seed, EpisodeConfig(prior_model=args.prior), furnish_seed=furnish_seed)
+    run = RunConfig((args.workspace,), args.seed, episode, furnish_seed=furnish_seed)
     robot = EpisodeRobot(run, args.episode)
     link = RosLink(config)
     link.connect()

@@ -19,6 +19,11 @@ wall, brown where both agree), without frontiers, so the bend and the doubled wa
 show; a mapped prior's earlier route is drawn twice, its true poses (grey) and its odometry
 estimate (purple), which meet at the start, where the estimate is anchored.
 
+In a changed world (SPEC §4.2, ``spec.change``) the truth is the world now, and what changed since
+the prior is marked over every layer: the closed doors' cells (yellow) and a seal ring's cells
+(pink); a moved object's old box dashed and its new box solid, a removed object's old box dashed
+and crossed (teal); a further legend line names them.
+
 Drawing is numpy plus Pillow (a core dependency): the map layers are rasterised at one pixel per
 cell and scaled, the markers are drawn at sub-pixel positions with ``ImageDraw``. The same
 :class:`EpisodeCanvas` draws the frames of ``alcon render`` and the ``rgb_array`` frames of the
@@ -54,6 +59,7 @@ from alcon.sim.episodes import EpisodeSpec
 from alcon.sim.prior import Prior
 from alcon.sim.scene import Scene
 from alcon.world.catalog import is_generated
+from alcon.world.change import ChangeRecord
 from alcon.world.grid import FREE, OCCUPIED
 
 MAX_IMAGE_PX: int = 800
@@ -90,6 +96,9 @@ PRIOR_WALL = (255, 120, 0)
 BOTH_WALL = (150, 75, 20)
 ROUTE_TRUE = (150, 150, 160)
 ROUTE_ESTIMATED = (130, 50, 200)
+DOOR_CLOSED = (240, 200, 0)
+SEAL = (255, 90, 160)
+MOVED = (0, 170, 190)
 
 LEGEND: tuple[tuple[str, tuple[int, int, int]], ...] = (
     ("path", PATH),
@@ -108,6 +117,17 @@ OVERLAY_LEGEND: tuple[tuple[str, tuple[int, int, int]], ...] = (
     ("earlier route, estimated", ROUTE_ESTIMATED),
 )
 """The second legend line of a prior overlay."""
+
+CHANGE_LEGEND: tuple[tuple[str, tuple[int, int, int]], ...] = (
+    ("closed door", DOOR_CLOSED),
+    ("seal", SEAL),
+    ("moved: old dashed, new solid", MOVED),
+    ("removed: crossed", MOVED),
+)
+"""The legend line of a changed world (SPEC §4.2)."""
+
+DASH_PX: float = 5.0
+"""Length of a dash (and of a gap) of a moved object's old box, in pixels."""
 
 Crop = tuple[int, int, int, int]
 """(row0, row1, col0, col1) of the grid: rows row0..row1-1, columns col0..col1-1."""
@@ -233,6 +253,8 @@ class EpisodeCanvas:
         self.overlay_prior = overlay_prior
         self.legend: tuple[tuple[tuple[str, tuple[int, int, int]], ...], ...] = (
             (tuple(e for e in LEGEND if e[1] != FRONTIER), OVERLAY_LEGEND) if overlay_prior else (LEGEND,))
+        if spec.change is not None:
+            self.legend += (CHANGE_LEGEND,)
         grid = scene.grid
         h, w = grid.shape
         if crop is None:
@@ -266,6 +288,13 @@ class EpisodeCanvas:
                 view[prior_wall & (truth != OCCUPIED)] = PRIOR_WALL
                 view[prior_wall & (truth == OCCUPIED)] = BOTH_WALL
         self._truth_rgb = base
+        # What changed (SPEC §4.2), in crop coordinates: drawn over every layer of every frame.
+        self._changed: list[tuple[NDArray[np.int64], tuple[int, int, int]]] = []
+        if spec.change is not None:
+            for cells, colour in ((spec.change.closed_cells, DOOR_CLOSED), (spec.change.sealed_cells, SEAL)):
+                c = np.asarray(cells, dtype=np.int64).reshape(-1, 2)
+                c = c[(c[:, 0] >= r0) & (c[:, 0] < r1) & (c[:, 1] >= c0) & (c[:, 1] < c1)] - (r0, c0)
+                self._changed.append((c, colour))
 
     # -- geometry (pixels of the map area, v from its top) ------------------------------------
 
@@ -308,6 +337,8 @@ class EpisodeCanvas:
         if len(f) and not self.overlay_prior:
             f = f[(f[:, 0] >= r0) & (f[:, 0] < r1) & (f[:, 1] >= c0) & (f[:, 1] < c1)]
             rgb[f[:, 0] - r0, f[:, 1] - c0] = FRONTIER
+        for cells, colour in self._changed:
+            rgb[cells[:, 0], cells[:, 1]] = colour
         out: NDArray[np.uint8] = np.clip(np.rint(rgb), 0, 255).astype(np.uint8)
         return out
 
@@ -334,6 +365,8 @@ class EpisodeCanvas:
                 d.ellipse([u - rad, v - rad, u + rad, v + rad], outline=PRIOR, width=line)
             d.line([u - dot, v - dot, u + dot, v + dot], fill=PRIOR, width=line + 1)
             d.line([u - dot, v + dot, u + dot, v - dot], fill=PRIOR, width=line + 1)
+        if self.spec.change is not None:
+            self._moved(d, self.spec.change, line)
         # True target boxes and PVPs.
         for t in self.spec.targets:
             (cx, cy), (sx, sy) = t.target_xy, t.target_size_xy
@@ -357,6 +390,28 @@ class EpisodeCanvas:
         hl = max(2.5 * r, self.metres_px(0.5))
         d.line([u, v, u + hl * math.cos(state.yaw_rad), v - hl * math.sin(state.yaw_rad)], fill=ROBOT, width=line + 1)
         d.ellipse([u - r, v - r, u + r, v + r], fill=ROBOT)
+
+    def _box_px(self, bounds_xy: tuple[float, float, float, float]) -> tuple[float, float, float, float]:
+        """Pixel (u0, v0, u1, v1) of a world box (x_min, y_min, x_max, y_max), v0 <= v1."""
+        x0, y0, x1, y1 = bounds_xy
+        (u0, v0), (u1, v1) = self.world_px([(x0, y1), (x1, y0)])
+        return float(u0), float(v0), float(max(u1, u0 + 1)), float(max(v1, v0 + 1))
+
+    def _moved(self, d: ImageDraw.ImageDraw, record: ChangeRecord, line: int) -> None:
+        """The change's objects: old boxes dashed, new boxes solid, removed ones crossed."""
+        for m in record.objects:
+            u0, v0, u1, v1 = self._box_px(m.old_bounds_xy)
+            corners = [(u0, v0), (u1, v0), (u1, v1), (u0, v1), (u0, v0)]
+            for (a, b), (c, e) in zip(corners[:-1], corners[1:], strict=True):
+                n = max(1, int(math.hypot(c - a, e - b) / (2 * DASH_PX)))
+                for k in range(n):
+                    t0, t1 = k / n, (k + 0.5) / n
+                    d.line([a + (c - a) * t0, b + (e - b) * t0, a + (c - a) * t1, b + (e - b) * t1], fill=MOVED, width=line)
+            if m.new_bounds_xy is None:
+                d.line([u0, v0, u1, v1], fill=MOVED, width=line)
+                d.line([u0, v1, u1, v0], fill=MOVED, width=line)
+            else:
+                d.rectangle(list(self._box_px(m.new_bounds_xy)), outline=MOVED, width=line + 1)
 
     def draw(self, state: FrameState, title: str | None = None) -> NDArray[np.uint8]:
         """The frame as an ``(H, W, 3)`` uint8 array; H and W are the same for every frame."""
