@@ -215,15 +215,21 @@ def _study_k(args: argparse.Namespace) -> int:
     return 0
 
 
+def _rates(text: str, what: str) -> list[float]:
+    """``--rates``: comma-separated probabilities in [0, 1]."""
+    try:
+        rates = [float(r) for r in text.split(",") if r.strip()]
+    except ValueError:
+        raise AlconError(f"--rates must be comma-separated numbers, got '{text}'") from None
+    if not rates or any(not 0.0 <= r <= 1.0 for r in rates):
+        raise AlconError(f"--rates must be {what} rates in [0, 1], got '{text}'")
+    return rates
+
+
 def _study_failure(args: argparse.Namespace) -> int:
     from alcon.eval.study import prior_failure
 
-    try:
-        rates = [float(r) for r in args.rates.split(",") if r.strip()]
-    except ValueError:
-        raise AlconError(f"--rates must be comma-separated numbers, got '{args.rates}'") from None
-    if not rates or any(not 0.0 <= r <= 1.0 for r in rates):
-        raise AlconError(f"--rates must be failure rates in [0, 1], got '{args.rates}'")
+    rates = _rates(args.rates, "failure")
     print(f"report: {prior_failure(_benchmark_config(args), rates)}")
     return 0
 
@@ -231,12 +237,7 @@ def _study_failure(args: argparse.Namespace) -> int:
 def _study_change(args: argparse.Namespace) -> int:
     from alcon.eval.study import change
 
-    try:
-        rates = [float(r) for r in args.rates.split(",") if r.strip()]
-    except ValueError:
-        raise AlconError(f"--rates must be comma-separated numbers, got '{args.rates}'") from None
-    if not rates or any(not 0.0 <= r <= 1.0 for r in rates):
-        raise AlconError(f"--rates must be change rates in [0, 1], got '{args.rates}'")
+    rates = _rates(args.rates, "change")
     print(f"report: {change(_benchmark_config(args), rates)}")
     return 0
 
