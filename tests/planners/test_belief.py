@@ -280,3 +280,22 @@ def test_belief_value_is_the_array_expression_bit_for_bit() -> None:
         dc = goals[:, None, 1] - centres[None, :, 1]
         want = (mass[None, :] / (cost_m[:, None] + np.sqrt(dr * dr + dc * dc) * 0.1)).sum(axis=1)
         assert np.array_equal(belief_value(goals, centres, mass, cost_m, 0.1), want)
+
+
+@pytest.mark.parametrize("k_error", ["uniform", "gaussian"])
+def test_a_covariance_k_weighs_the_disk_by_its_gaussian_only_where_asked(k_error: str) -> None:
+    # One PVP 2 m from every wall and 2.9 m from the west table, K = 1 m: no landmark holder within
+    # the recognition radius of the cells below, so only the prior's shape tells them apart.
+    centre, half_k_east, beyond_k = (20, 50), (20, 55), (20, 61)
+    d = decision(hall(), [centre])
+    d.obs = replace(d.obs, prior=Prior(d.obs.prior.grid, d.obs.prior.predictions_xy, (1.0,), k_error))  # type: ignore[arg-type]
+    ratios = {}
+    for gaussian_k in (False, True):
+        p = BeliefPlanner(NearestFrontier(), config=BeliefConfig(gaussian_k=gaussian_k), robot=FIXED)
+        p.reset(d.obs, np.random.default_rng(0))
+        p.update_belief(d)
+        assert belief_at(p, centre) > 0 and belief_at(p, beyond_k) == 0.0
+        ratios[gaussian_k] = belief_at(p, half_k_east) / belief_at(p, centre)
+    assert ratios[False] == pytest.approx(1.0)
+    # exp(-5.991 / 2 * 0.5**2) = 0.47290 where K is a 95% radius; the disk stays uniform otherwise.
+    assert ratios[True] == pytest.approx(0.47290 if k_error == "gaussian" else 1.0, abs=1e-5)

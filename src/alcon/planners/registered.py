@@ -297,7 +297,7 @@ class RegisteredBeliefPlanner(BeliefPlanner):
         else:
             decision.frontiers  # noqa: B018 - computed once, shared with the copy (they do not read the prior)
             view = copy.copy(decision)
-            view.obs = replace(obs, prior=Prior(Grid(grid, prior.grid.frame), disks[0], disks[1]))
+            view.obs = replace(obs, prior=Prior(Grid(grid, prior.grid.frame), disks[0], disks[1], prior.k_error))
         if c.routes and same_frame:
             self._routes = [self._route_field(view, centre) if good or c.prior_routes else None
                             for centre, good in zip(centres, kept, strict=True)]

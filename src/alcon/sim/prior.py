@@ -20,7 +20,7 @@ from collections.abc import Callable
 from dataclasses import InitVar, dataclass
 from functools import cached_property
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 from scipy import ndimage
@@ -66,6 +66,10 @@ class Drift:
         return Grid(cells.astype(np.uint8), truth.frame)
 
 
+KError = Literal["uniform", "gaussian"]
+"""How a prediction's error is spread within its K (:attr:`Prior.k_error`)."""
+
+
 _MAKERS: weakref.WeakKeyDictionary[Prior, Callable[[], Grid]] = weakref.WeakKeyDictionary()
 """How each :class:`Prior` not read yet makes its grid, kept here and not on the prior: a drift
 model's maker holds the truth (the true map it moves, the true route), and a planner is handed the
@@ -89,6 +93,10 @@ class Prior:
     """Predicted PVP of each candidate (m)."""
     k_m: tuple[float, ...]
     """Uncertainty radius K of each candidate (m)."""
+    k_error: KError = "uniform"
+    """What K means: ``uniform``, the error is uniform in the disk of radius K (the rigid model,
+    the paper's protocol, SPEC §4.6); ``gaussian``, K is the 95% radius of a covariance's largest
+    axis, ``K = sqrt(5.991 lambda_max)``, as a SLAM front-end reports it (the mapped model, SPEC §4.1)."""
 
     def __post_init__(self, source: Grid | Callable[[], Grid]) -> None:
         if isinstance(source, Grid):
