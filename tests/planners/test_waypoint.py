@@ -358,6 +358,8 @@ def test_k_below_zero_and_candidates_without_k_are_refused() -> None:
         wp.start(ros(corridor_cells()), [Candidate(4.5, 1.5, "refrigerator")])
     with pytest.raises(AlconError, match="at least one"):
         wp.start(ros(corridor_cells()), [])
+    with pytest.raises(AlconError, match="k_error must be one of uniform, gaussian"):
+        wp.start(ros(corridor_cells()), FRIDGE, k_error="normal")  # type: ignore[arg-type]
     with pytest.raises(AlconError, match="empty"):
         wp.start(RosMap(np.zeros((0, 4), np.int8), 0.1, (0.0, 0.0, 0.0)), FRIDGE)
     with pytest.raises(AlconError, match="call start"):  # nothing was started by the refusals
@@ -517,3 +519,11 @@ def test_no_path_goes_through_a_gap_narrower_than_the_robot() -> None:
     wp, w = gap_step(closed, None)
     assert w.reason == "frontier" and wall_columns(wp.path_xy()) <= set(range(7, 11))
     assert (clearance_m(closed, wp.path_xy()) >= 0.18).all()
+
+
+@pytest.mark.parametrize("k_error", ["uniform", "gaussian"])
+def test_the_planner_is_told_what_k_means(k_error: str) -> None:
+    wp = WaypointPlanner("nf")
+    wp.start(ros(corridor_cells()), FRIDGE, k_error=k_error)  # type: ignore[arg-type]
+    wp.step(ros(corridor_cells()), ROBOT)
+    assert wp.decision is not None and wp.decision.obs.prior.k_error == k_error

@@ -110,8 +110,10 @@ class RegisteredConfig:
     (``oracle-map``'s rule on the route's map instead of the true one) rather than to alcon+'s
     frontier: the belief's value ranks frontiers by mass, the route knows the way."""
     follow_until_m: float = 2.0
-    """The route is followed until the robot is this far (m, along it) beyond the disk's radius
-    from the PVP; then alcon+'s search of the disk takes over."""
+    """The route is followed until the robot is this far (m, along it) beyond ``follow_within``
+    of the disk's radius from the PVP; then alcon+'s search of the disk takes over."""
+    follow_within: float = 1.0
+    """The share of the disk's radius that ``follow_until_m`` is counted beyond."""
     follow_slack: float = 0.1
     """A cell of the route is driven to when the internal map's way there is at most this share
     (plus one cell) longer than the route's: the internal map keeps clear of unknown cells, the
@@ -199,7 +201,7 @@ class RegisteredBeliefPlanner(BeliefPlanner):
             left_m = float(route.distance_m[local[0], local[1]])
             if not np.isfinite(left_m):
                 continue
-            if left_m <= radius + c.follow_until_m:
+            if left_m <= c.follow_within * radius + c.follow_until_m:
                 return None  # at a disk: search it
             if best is None or left_m < best[0]:
                 best = (left_m, route)

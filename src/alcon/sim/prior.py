@@ -66,7 +66,7 @@ class Drift:
         return Grid(cells.astype(np.uint8), truth.frame)
 
 
-KError = Literal["uniform", "gaussian"]
+KErrorModel = Literal["uniform", "gaussian"]
 """How a prediction's error is spread within its K (:attr:`Prior.k_error`)."""
 
 
@@ -93,7 +93,7 @@ class Prior:
     """Predicted PVP of each candidate (m)."""
     k_m: tuple[float, ...]
     """Uncertainty radius K of each candidate (m)."""
-    k_error: KError = "uniform"
+    k_error: KErrorModel = "uniform"
     """What K means: ``uniform``, the error is uniform in the disk of radius K (the rigid model,
     the paper's protocol, SPEC §4.6); ``gaussian``, K is the 95% radius of a covariance's largest
     axis, ``K = sqrt(5.991 lambda_max)``, as a SLAM front-end reports it (the mapped model, SPEC §4.1)."""
