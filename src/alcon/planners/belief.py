@@ -101,8 +101,8 @@ class BeliefConfig:
     """Where the prior says K is a covariance's 95% radius (:attr:`~alcon.sim.prior.Prior.k_error`
     ``gaussian``: the mapped model), weigh each disk by that Gaussian, sigma = K / sqrt(5.991),
     instead of uniformly. [ours] A uniform disk puts the median error at 0.71 K; on the mapped
-    LD-ALC priors it is 0.30 K (1,000 episodes, seed 2027: K holds the largest axis). Off in
-    ``alcon+``, whose rows stay as they were; on in ``alcon+reg``."""
+    LD-ALC priors it is 0.33 K (83 episodes, development seed 4242: K holds the largest axis).
+    Off in ``alcon+``, whose rows stay as they were; on in ``alcon+reg``."""
 
 
 def _disk(radius_cells: float) -> NDArray[np.float64]:

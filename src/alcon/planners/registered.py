@@ -28,7 +28,9 @@ of its own: it registers each candidate's prior window against the internal map
   ``follow_routes`` drives along the route while the robot is far from every disk. On 40 LD-ALC
   episodes (seed 4242) neither helped (README).
 
-The rest is ``alcon+``'s, unchanged (:class:`~alcon.planners.belief.BeliefPlanner`).
+The rest is ``alcon+``'s (:class:`~alcon.planners.belief.BeliefPlanner`), but for one option: where the
+prior says K is a covariance's 95% radius (a mapped prior, :attr:`~alcon.sim.prior.Prior.k_error`),
+each disk is weighed by that Gaussian (``BeliefConfig.gaussian_k``), not uniformly.
 """
 
 from __future__ import annotations
@@ -56,8 +58,10 @@ from alcon.world.traversability import traversable_mask
 class RegisteredConfig:
     """Parameters of ``alcon+reg`` [beyond]."""
 
-    belief: BeliefConfig = field(default_factory=BeliefConfig)
-    """alcon+'s own parameters, unchanged."""
+    belief: BeliefConfig = field(default_factory=lambda: BeliefConfig(gaussian_k=True))
+    """alcon+'s own parameters, unchanged but for ``gaussian_k``: where the prior says K is a
+    covariance's 95% radius (a mapped prior), the disk is weighed by that Gaussian. On 74 LD-ALC
+    episodes (seed 4242) this gave +0.036 SPL; the rigid prior's disk stays uniform."""
     registration: RegistrationConfig = field(default_factory=RegistrationConfig)
     """The registration's window, search volume, likelihood field and fitness threshold."""
     min_overlap: int = 100
@@ -110,10 +114,8 @@ class RegisteredConfig:
     (``oracle-map``'s rule on the route's map instead of the true one) rather than to alcon+'s
     frontier: the belief's value ranks frontiers by mass, the route knows the way."""
     follow_until_m: float = 2.0
-    """The route is followed until the robot is this far (m, along it) beyond ``follow_within``
-    of the disk's radius from the PVP; then alcon+'s search of the disk takes over."""
-    follow_within: float = 1.0
-    """The share of the disk's radius that ``follow_until_m`` is counted beyond."""
+    """The route is followed until the robot is this far (m, along it) beyond the disk's radius
+    from the PVP; then alcon+'s search of the disk takes over."""
     follow_slack: float = 0.1
     """A cell of the route is driven to when the internal map's way there is at most this share
     (plus one cell) longer than the route's: the internal map keeps clear of unknown cells, the
@@ -201,7 +203,7 @@ class RegisteredBeliefPlanner(BeliefPlanner):
             left_m = float(route.distance_m[local[0], local[1]])
             if not np.isfinite(left_m):
                 continue
-            if left_m <= c.follow_within * radius + c.follow_until_m:
+            if left_m <= radius + c.follow_until_m:
                 return None  # at a disk: search it
             if best is None or left_m < best[0]:
                 best = (left_m, route)
