@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 
 from alcon.errors import AlconError
-from alcon.planners.geometric import NearestFrontier, NearestFrontierConfig, Oracle, OracleMap, RandomFrontier
+from alcon.planners.geometric import NearestFrontier, NearestFrontierConfig, Oracle, OracleMap, OracleUndrifted, RandomFrontier
 from alcon.planners.registry import make_planner
 from alcon.planning.decision import Decision, Subgoal
 from alcon.planning.frontiers import FrontierCluster
@@ -333,3 +333,42 @@ def test_oracle_map_refuses_a_true_map_that_is_not_the_robots() -> None:
 def test_the_registry_builds_oracle_map_only_with_the_truth() -> None:
     with pytest.raises(AlconError, match="truth"):
         make_planner("oracle-map")
+
+
+def two_doors(north_open: bool = True) -> np.ndarray:
+    """A room split by a wall at col 20 (rows 5-9) with a north door (rows 1-4) and a south one
+    (rows 10-13); ``north_open=False`` closes the north door, as a changed world may."""
+    cells = np.full((15, 41), FREE, dtype=np.uint8)
+    cells[[0, 14], :] = OCCUPIED
+    cells[:, [0, 40]] = OCCUPIED
+    cells[5:10, 20] = OCCUPIED
+    if not north_open:
+        cells[1:5, 20] = OCCUPIED
+    return cells
+
+
+def undrifted_and_now() -> tuple[OracleUndrifted, OracleMap]:
+    spec = truth((3, 30), box_xy=(3.05, 0.15), box_size=(0.3, 0.1))
+    now = Grid.from_cells(two_doors(north_open=False))
+    oracle_now = OracleMap(spec, now, GridGraph.build(main_component(traversable_mask(now)), 0.1))
+    return OracleUndrifted(spec, Grid.from_cells(two_doors()), RobotModel().radius_m), oracle_now
+
+
+def test_oracle_undrifted_takes_the_door_the_prior_shows_until_it_sees_it_closed() -> None:
+    undrifted, oracle_now = undrifted_and_now()
+    # Seen up to col 15: the closed north door is not in view, so the world then leads north.
+    d = Decision(observation(seen_up_to(two_doors(north_open=False), 15), (3, 10)), RobotModel())
+    undrifted.reset(d.obs, np.random.default_rng(0))
+    oracle_now.reset(d.obs, np.random.default_rng(0))
+    north, south = undrifted.plan(d).cell, oracle_now.plan(d).cell
+    assert north is not None and south is not None
+    assert north[1] == 15 and north[0] <= 4  # the farthest seen cell of the way through the north door
+    assert south[0] >= 6  # oracle-map knows the door is shut: south
+    # Once the internal map holds the closed door, the way is the true one, oracle-map's.
+    seen = Decision(observation(two_doors(north_open=False), (3, 10)), RobotModel())
+    assert undrifted.plan(seen).subgoal == oracle_now.plan(seen).subgoal
+
+
+def test_the_registry_builds_oracle_undrifted_only_with_the_truth() -> None:
+    with pytest.raises(AlconError, match="truth"):
+        make_planner("oracle-undrifted")

@@ -12,9 +12,9 @@ from alcon.sim.robot import RobotModel
 
 
 def test_every_name_and_variant_is_registered_once() -> None:
-    # alcon+reg (issue 25) is registered but, like the rule variants, run only when named.
-    assert set(PLANNERS) == set(PLANNER_NAMES) | set(RULE_VARIANTS) | {"alcon+reg"}
-    assert not PLANNERS["alcon+reg"].default
+    # alcon+reg and oracle-undrifted (issue 25) are registered but, like the rule variants, run only when named.
+    assert set(PLANNERS) == set(PLANNER_NAMES) | set(RULE_VARIANTS) | {"alcon+reg", "oracle-undrifted"}
+    assert not PLANNERS["alcon+reg"].default and not PLANNERS["oracle-undrifted"].default
     assert RULE_VARIANTS == tuple(f"alcon:{r}" for r in RULES)
     # The default set is the entries' declared property: the nine planners, not the rule variants.
     assert PLANNER_NAMES == ("rf", "nf", "tfp", "on", "alc", "alcon", "alcon+", "oracle", "oracle-map")
@@ -22,7 +22,7 @@ def test_every_name_and_variant_is_registered_once() -> None:
 
 
 def test_only_the_oracles_declare_that_they_need_the_truth() -> None:
-    assert [n for n in PLANNERS if needs_truth(n)] == ["oracle", "oracle-map"]
+    assert [n for n in PLANNERS if needs_truth(n)] == ["oracle", "oracle-map", "oracle-undrifted"]
     with pytest.raises(AlconError, match="the oracle planner needs the episode's truth"):
         make_planner("oracle")
     with pytest.raises(AlconError, match="unknown planner 'astar'"):

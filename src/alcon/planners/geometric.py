@@ -1,4 +1,5 @@
-"""Planners that use geometry alone: ``rf``, ``nf``, ``oracle`` and ``oracle-map`` (SPEC §7)."""
+"""Planners that use geometry alone: ``rf``, ``nf``, ``oracle``, ``oracle-map`` (SPEC §7) and
+``oracle-undrifted``."""
 
 from __future__ import annotations
 
@@ -15,6 +16,7 @@ from alcon.sim.episodes import EpisodeSpec
 from alcon.sim.observation import Observation
 from alcon.world.geodesic import GeodesicField, GridGraph
 from alcon.world.grid import OCCUPIED, UNKNOWN, Grid
+from alcon.world.traversability import traversable_mask
 
 
 class RandomFrontier(Planner):
@@ -169,6 +171,39 @@ class OracleMap(Planner):
         j = min(len(path) - 1, k + max(1, int(round(self.config.look_ahead_m / self._world.resolution_m))))
         x, y = self._world.cell_to_world(path[j])
         return float(x), float(y)
+
+
+class OracleUndrifted(OracleMap):
+    """[ours] The ceiling of a perfect registration: told the true PVP(s) and the world as it was
+    when the prior was made (SPEC §4.2), undrifted, it drives ``oracle-map``'s way on that world
+    where the robot has not looked, and on the internal map where it has.
+
+    So it is ``oracle-map`` without the change: a door closed since the prior is found by seeing
+    it, and the way is planned again at every decision (a geodesic field over the whole map,
+    about 10 ms on a building floor). In an unchanged world it is ``oracle-map``. Between the
+    two lies what a changed world costs a planner that knows everything the prior could tell it;
+    between it and the planners, what registering the prior could still buy.
+    """
+
+    name = "oracle-undrifted"
+
+    def __init__(self, truth: EpisodeSpec, world_then: Grid, radius_m: float, config: OracleMapConfig = OracleMapConfig()):
+        """``world_then`` is the true map of the world the prior was made in; ``radius_m`` the robot's."""
+        placeholder = GridGraph.build(np.zeros((1, 1), bool), world_then.resolution_m)  # made at each decision
+        super().__init__(truth, world_then, placeholder, config)
+        self._radius_m = radius_m
+
+    def reset(self, obs: Observation, rng: np.random.Generator) -> None:
+        Planner.reset(self, obs, rng)  # the world it is told is not the one the robot sees
+
+    def choose(self, decision: Decision) -> Choice:
+        internal = decision.obs.internal
+        if self._world.shape != internal.shape:
+            raise AlconError("oracle-undrifted: its map of the world then is not in the internal map's frame")
+        known = np.where(internal.cells != UNKNOWN, internal.cells, self._world.cells)
+        self._graph = GridGraph.build(traversable_mask(Grid(known, internal.frame), self._radius_m), decision.resolution_m)
+        self._field = self._graph.field(self._pvps, limit_m=self.config.limit_m)
+        return super().choose(decision)
 
 
 def check_truth_matches(world: Grid, obs: Observation) -> None:

@@ -43,7 +43,7 @@ from typing import Protocol
 from alcon.errors import AlconError
 from alcon.learning.fusion import RULES, Rule
 from alcon.planners.base import Planner
-from alcon.planners.geometric import NearestFrontier, Oracle, OracleMap, OracleMapConfig, RandomFrontier
+from alcon.planners.geometric import NearestFrontier, Oracle, OracleMap, OracleMapConfig, OracleUndrifted, RandomFrontier
 from alcon.sim.episodes import EpisodeConfig, EpisodeSpec
 from alcon.sim.robot import RobotModel
 from alcon.sim.scene import ByteLru, array_bytes
@@ -145,6 +145,12 @@ def _oracle_map(*, robot: RobotModel, episode: EpisodeConfig, furnish_seed: int 
     return OracleMap(truth, world, graph, OracleMapConfig(limit_m=episode.goal_reach_m))
 
 
+def _oracle_undrifted(*, robot: RobotModel, episode: EpisodeConfig, furnish_seed: int | None, truth: EpisodeSpec | None) -> Planner:
+    assert truth is not None
+    world_then, _ = true_graph(truth.workspace, furnish_seed, robot)  # the world the prior was made in (SPEC §4.2)
+    return OracleUndrifted(truth, world_then, robot.radius_m, OracleMapConfig(limit_m=episode.goal_reach_m))
+
+
 def _tfp(*, robot: RobotModel, episode: EpisodeConfig, furnish_seed: int | None, truth: EpisodeSpec | None) -> Planner:
     from alcon.planners.tfp import TrainingFreePlanner
 
@@ -239,6 +245,7 @@ PLANNERS: dict[str, PlannerEntry] = {
     "alcon+reg": PlannerEntry(_alcon_plus_reg, _registered_class, default=False),
     "oracle": PlannerEntry(_oracle, lambda: Oracle),
     "oracle-map": PlannerEntry(_oracle_map, lambda: OracleMap),
+    "oracle-undrifted": PlannerEntry(_oracle_undrifted, lambda: OracleUndrifted, default=False),
     **{f"alcon:{rule}": PlannerEntry(partial(_alcon, rule=rule), _alcon_class, default=False) for rule in RULES},
 }
 """Every planner and variant, in report order: the one list of planners."""
