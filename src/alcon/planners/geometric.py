@@ -180,7 +180,7 @@ class OracleUndrifted(OracleMap):
 
     So it is ``oracle-map`` without the change: a door closed since the prior is found by seeing
     it, and the way is planned again at every decision (a geodesic field over the whole map,
-    about 10 ms on a building floor). In an unchanged world it is ``oracle-map``. Between the
+    a median of 11–15 ms a decision on LD-ALC floors). In an unchanged world it is ``oracle-map``. Between the
     two lies what a changed world costs a planner that knows everything the prior could tell it;
     between it and the planners, what registering the prior could still buy.
     """

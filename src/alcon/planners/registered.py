@@ -60,8 +60,9 @@ class RegisteredConfig:
 
     belief: BeliefConfig = field(default_factory=lambda: BeliefConfig(gaussian_k=True))
     """alcon+'s own parameters, unchanged but for ``gaussian_k``: where the prior says K is a
-    covariance's 95% radius (a mapped prior), the disk is weighed by that Gaussian. On 74 LD-ALC
-    episodes (seed 4242) this gave +0.036 SPL; the rigid prior's disk stays uniform."""
+    covariance's 95% radius (a mapped prior), the disk is weighed by that Gaussian: +0.036 SPL on
+    74 LD-ALC development episodes (seed 4242), +0.010 [-0.001, +0.022] on 400 held out (seed
+    2027). A rigid prior's disk stays uniform."""
     registration: RegistrationConfig = field(default_factory=RegistrationConfig)
     """The registration's window, search volume, likelihood field and fitness threshold."""
     min_overlap: int = 100
