@@ -152,6 +152,18 @@ def test_a_step_on_a_map_returns_a_free_goal_on_it() -> None:
     assert len(refused) == 1 and "no step" in refused[0]
 
 
+@pytest.mark.parametrize("k_error", ["uniform", "gaussian"])
+def test_the_task_tells_the_planner_what_k_means(k_error: str) -> None:
+    data = np.full((30, 30), -1, np.int8)
+    data[5:25, 5:15] = 0
+    m = RosMap(data, 0.1, (0.0, 0.0, 0.0))
+    core = PlannerCore()
+    core.run(StartJob(Task(1, TASK, TaskOptions("nf", k_error=k_error)), m))  # type: ignore[arg-type]
+    core.run(StepJob(2, "map", m, (), (1.0, 1.0, 0.0), (), "map"))
+    assert core.planner is not None and core.planner.decision is not None
+    assert core.planner.decision.obs.prior.k_error == k_error
+
+
 def test_a_goal_that_faces_a_detection_carries_its_look_at_point() -> None:
     data = np.full((30, 30), -1, np.int8)
     data[5:25, 5:15] = 0
@@ -170,6 +182,10 @@ def test_a_goal_that_faces_a_detection_carries_its_look_at_point() -> None:
 def test_task_options_from_parameters() -> None:
     assert task_options("nf", [0, 3, 2], 5, 6) == TaskOptions("nf", (0, 3, 2), 5, 6.0)
     assert task_options("alcon+", None, 0, 6.0).seed is None
+    assert task_options("alcon+reg", None, 0, 6.0).k_error == "uniform"
+    assert task_options("alcon+reg", None, 0, 6.0, "gaussian").k_error == "gaussian"
+    with pytest.raises(AlconError, match="candidate_k_error must be one of uniform, gaussian, got 'normal'"):
+        task_options("nf", None, 0, 6.0, "normal")
     for bad in ((" ", None, 0, 6.0), ("nf", "x", 0, 6.0), ("nf", [1, -1], 0, 6.0), ("nf", None, -1, 6.0), ("nf", None, 0, "inf")):
         with pytest.raises(AlconError):
             task_options(*bad)

@@ -45,7 +45,7 @@ import time
 import warnings
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
-from typing import Any, Literal
+from typing import Any, Literal, get_args
 
 from alcon.errors import AlconError
 from alcon.planners.registry import PLANNERS
@@ -61,6 +61,7 @@ from alcon.ros.messages import (
 )
 from alcon.semantics.score_map import SCORE_MAX
 from alcon.sim.episodes import EpisodeConfig
+from alcon.sim.prior import KErrorModel
 from alcon.world.grid import FREE, OCCUPIED
 from alcon.world.map_io import RosMap
 
@@ -122,9 +123,11 @@ class TaskOptions:
     """Steps decided by the random-frontier planner first (the LD-ALC protocol's phase 1: 5)."""
     k_max_m: float = EpisodeConfig().k_max_m
     """The top of the K range (the ``linear`` w_ALC rule)."""
+    k_error: KErrorModel = "uniform"
+    """What the candidates' K means (``~candidate_k_error``; :attr:`~alcon.sim.prior.Prior.k_error`)."""
 
 
-def task_options(planner: Any, seed: Any, warmup_decisions: Any, k_max_m: Any) -> TaskOptions:
+def task_options(planner: Any, seed: Any, warmup_decisions: Any, k_max_m: Any, k_error: Any = "uniform") -> TaskOptions:
     """Options from parameter values (a seed may be an int or a list of ints), validated."""
     if not isinstance(planner, str) or planner.strip() not in PLANNERS:
         raise AlconError(f"unknown planner {planner!r}; planners are {', '.join(PLANNERS)}")
@@ -142,8 +145,10 @@ def task_options(planner: Any, seed: Any, warmup_decisions: Any, k_max_m: Any) -
         k_max = math.nan
     if not math.isfinite(k_max) or k_max < 0:
         raise AlconError(f"k_max_m must be a number >= 0 (m), got {k_max_m!r}")
+    if k_error not in get_args(KErrorModel):
+        raise AlconError(f"candidate_k_error must be one of {', '.join(get_args(KErrorModel))}, got {k_error!r}")
     s: int | tuple[int, ...] | None = None if seed is None or seed == "" else seed if isinstance(seed, int) else tuple(seed)
-    return TaskOptions(planner.strip(), s, warmup_decisions, k_max)
+    return TaskOptions(planner.strip(), s, warmup_decisions, k_max, k_error)
 
 
 @dataclass(frozen=True)
@@ -587,7 +592,7 @@ class PlannerCore:
         self._last_seq = None
         try:
             planner = WaypointPlanner(o.planner, seed=o.seed, warmup_decisions=o.warmup_decisions, k_max_m=o.k_max_m)
-            planner.start(job.prior, list(job.task.candidates))
+            planner.start(job.prior, list(job.task.candidates), k_error=o.k_error)
         except AlconError as err:
             self.log("warn", f"{self.topics.candidates}: the task was not started: {err}")
             return
