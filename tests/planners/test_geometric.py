@@ -372,3 +372,14 @@ def test_oracle_undrifted_takes_the_door_the_prior_shows_until_it_sees_it_closed
 def test_the_registry_builds_oracle_undrifted_only_with_the_truth() -> None:
     with pytest.raises(AlconError, match="truth"):
         make_planner("oracle-undrifted")
+
+
+def test_oracle_undrifted_plays_oracle_maps_rows_in_an_unchanged_world() -> None:
+    from alcon.eval.runner import RunConfig, episode_spec, run_episode
+
+    run = RunConfig(("procedural:0",), seed=3)
+    for episode in (1, 2):
+        spec = episode_spec(run, episode)
+        assert spec is not None
+        undrifted, oracle_map = (run_episode(run, spec, p) for p in ("oracle-undrifted", "oracle-map"))
+        assert (undrifted.path_m, undrifted.decisions, undrifted.success) == (oracle_map.path_m, oracle_map.decisions, 1)
