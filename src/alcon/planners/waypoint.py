@@ -43,7 +43,7 @@ import time
 import warnings
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, fields
-from typing import Any, Literal, get_args
+from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import NDArray
@@ -59,7 +59,7 @@ from alcon.sim.detection import Detection
 from alcon.sim.episodes import EpisodeConfig
 from alcon.sim.observation import Observation
 from alcon.sim.odometry import wrap_rad
-from alcon.sim.prior import KErrorModel, Prior
+from alcon.sim.prior import KErrorModel, Prior, k_error_model
 from alcon.sim.robot import RobotModel
 from alcon.sim.simulation import Simulation
 from alcon.world.grid import Grid, GridFrame, heading_rad
@@ -252,8 +252,7 @@ class WaypointPlanner:
         disk, or ``gaussian``, the 95% radius of a SLAM's covariance. Everything of an earlier task
         is forgotten; the planner is built afresh.
         """
-        if k_error not in get_args(KErrorModel):
-            raise AlconError(f"k_error must be one of {', '.join(get_args(KErrorModel))}, got {k_error!r}")
+        k_error = k_error_model(k_error, "k_error")
         prior = read_occupancy(prior_map, "prior map")
         if isinstance(candidates, Candidate):
             candidates = [candidates]

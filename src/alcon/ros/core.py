@@ -45,7 +45,7 @@ import time
 import warnings
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
-from typing import Any, Literal, get_args
+from typing import Any, Literal
 
 from alcon.errors import AlconError
 from alcon.planners.registry import PLANNERS
@@ -61,7 +61,7 @@ from alcon.ros.messages import (
 )
 from alcon.semantics.score_map import SCORE_MAX
 from alcon.sim.episodes import EpisodeConfig
-from alcon.sim.prior import KErrorModel
+from alcon.sim.prior import KErrorModel, k_error_model
 from alcon.world.grid import FREE, OCCUPIED
 from alcon.world.map_io import RosMap
 
@@ -145,10 +145,8 @@ def task_options(planner: Any, seed: Any, warmup_decisions: Any, k_max_m: Any, k
         k_max = math.nan
     if not math.isfinite(k_max) or k_max < 0:
         raise AlconError(f"k_max_m must be a number >= 0 (m), got {k_max_m!r}")
-    if k_error not in get_args(KErrorModel):
-        raise AlconError(f"candidate_k_error must be one of {', '.join(get_args(KErrorModel))}, got {k_error!r}")
     s: int | tuple[int, ...] | None = None if seed is None or seed == "" else seed if isinstance(seed, int) else tuple(seed)
-    return TaskOptions(planner.strip(), s, warmup_decisions, k_max, k_error)
+    return TaskOptions(planner.strip(), s, warmup_decisions, k_max, k_error_model(k_error, "candidate_k_error"))
 
 
 @dataclass(frozen=True)

@@ -20,7 +20,7 @@ from collections.abc import Callable
 from dataclasses import InitVar, dataclass
 from functools import cached_property
 from pathlib import Path
-from typing import TYPE_CHECKING, Literal
+from typing import TYPE_CHECKING, Literal, get_args
 
 import numpy as np
 from scipy import ndimage
@@ -68,6 +68,13 @@ class Drift:
 
 KErrorModel = Literal["uniform", "gaussian"]
 """How a prediction's error is spread within its K (:attr:`Prior.k_error`)."""
+
+
+def k_error_model(value: object, name: str) -> KErrorModel:
+    """``value`` as a :data:`KErrorModel`; :class:`AlconError` naming ``name`` otherwise."""
+    if value not in get_args(KErrorModel):
+        raise AlconError(f"{name} must be one of {', '.join(get_args(KErrorModel))}, got {value!r}")
+    return value  # type: ignore[return-value]
 
 
 _MAKERS: weakref.WeakKeyDictionary[Prior, Callable[[], Grid]] = weakref.WeakKeyDictionary()
