@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from alcon.eval.runner import RunConfig, episode_scene, episode_simulation, episode_spec, run_episode, scene_for
-from alcon.planners.registry import changed_true_graph
-from alcon.sim.changed import START_CLEAR_M, changed_episode, changed_scene, shortest_m
+from alcon.planners.registry import changed_truth
+from alcon.sim.changed import START_CLEAR_M, changed_episode, changed_scene, oracle_goal_cells, shortest_m
 from alcon.sim.episodes import EpisodeConfig, EpisodeSpec, TargetSpec
 from alcon.sim.scene import Scene
 from alcon.world.change import ChangeConfig
@@ -137,9 +137,41 @@ def test_oracle_map_plans_on_the_changed_worlds_map() -> None:
     run = RunConfig((HOMES[0],), seed=3, episode=CHANGED)
     spec = episode_spec(run, 1)
     assert spec is not None and spec.change is not None and spec.change.n_doors_closed > 0
-    world, graph = changed_true_graph(spec, run.episode, run.furnish_seed, run.robot)
+    world, graph, goals = changed_truth(spec, run.episode, run.furnish_seed, run.robot)
     scene = episode_scene(spec, run.episode, run.furnish_seed, run.robot)
     assert np.array_equal(world.cells, scene.grid.cells)
     assert not np.array_equal(world.cells, scene_for(spec.workspace, run.furnish_seed, run.robot).grid.cells)
     row = run_episode(run, spec, "oracle-map")
     assert row.success == 1 and row.path_m >= row.shortest_m - 0.5
+    assert goals.tolist() == [list(t.pvp_cell) for t in spec.targets]  # the change left the landmark in view
+
+
+@pytest.mark.parametrize(("pvp", "goal"), [((2, 54), (2, 54)), ((3, 50), (3, 54)), ((3, 40), (3, 54))])
+def test_an_oracle_is_sent_where_its_landmark_is_seen(pvp: tuple[int, int], goal: tuple[int, int]) -> None:
+    # The cabinet's box starts at x = 7.0, the recognition radius is 1.6 m: along row 3 the success
+    # region starts at column 54 (centre 5.45 m). A PVP in it stays; one at column 50 is sent four
+    # cells east, the first region cell on its way; one in the wall (column 40), which no way
+    # leaves, to the nearest region cell.
+    scene = Scene(_hall(chair_in_gap=False))
+    spec = _hall_spec(scene)
+    assert spec.targets[0].pvp_cell == (2, 54)
+    xy = tuple(float(v) for v in scene.grid.cell_to_world(pvp))
+    moved = replace(spec, targets=(replace(spec.targets[0], pvp_cell=pvp, pvp_xy=xy),))
+    assert oracle_goal_cells(scene, moved).tolist() == [list(goal)]
+
+
+def test_the_oracles_reach_a_landmark_the_change_hid_from_its_pvp() -> None:
+    # A moved object hides the cabinet from its PVP (74, 28): told the PVP, oracle-map stopped
+    # there 5 m from success; sent to (80, 64), which sees it, every oracle succeeds.
+    run = RunConfig((HOMES[0],), seed=3, episode=CHANGED)
+    spec = episode_spec(run, 3)
+    assert spec is not None and spec.change is not None and spec.targets[0].pvp_cell == (74, 28)
+    scene = episode_scene(spec, run.episode, run.furnish_seed, run.robot)
+    old = scene_for(spec.workspace, run.furnish_seed, run.robot)
+    oid = spec.targets[0].object_id
+    assert ((old.success_region(oid) == (74, 28)).all(axis=1).any()
+            and not (scene.success_region(oid) == (74, 28)).all(axis=1).any())
+    goals = changed_truth(spec, run.episode, run.furnish_seed, run.robot)[2]
+    assert goals.tolist() == [[80, 64]] and (scene.success_region(oid) == (80, 64)).all(axis=1).any()
+    for name in ("oracle", "oracle-map", "oracle-undrifted"):
+        assert run_episode(run, spec, name).success == 1, name

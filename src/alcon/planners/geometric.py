@@ -59,30 +59,46 @@ class NearestFrontier(Planner):
         return Choice(Subgoal.at(frontiers[int(np.argmin(cost))].goal))
 
 
-def facing_points(truth: EpisodeSpec) -> list[tuple[float, float]]:
-    """Per candidate, the point of the landmark's box nearest its PVP: a 40 degree view from the PVP
-    centred there sees the landmark."""
+def facing_points(truth: EpisodeSpec, from_xy: NDArray[np.float64] | None = None) -> list[tuple[float, float]]:
+    """Per candidate, the point of the landmark's box nearest its PVP (or ``from_xy``, a point per
+    candidate): a 40 degree view from there centred on it sees the landmark."""
     out = []
-    for t in truth.targets:
+    for i, t in enumerate(truth.targets):
         (cx, cy), (sx, sy) = t.target_xy, t.target_size_xy
-        px, py = t.pvp_xy
+        px, py = t.pvp_xy if from_xy is None else (float(from_xy[i, 0]), float(from_xy[i, 1]))
         out.append((min(max(px, cx - sx / 2), cx + sx / 2), min(max(py, cy - sy / 2), cy + sy / 2)))
     return out
 
 
-class Oracle(Planner):
+class ToldGoals(Planner):
+    """What an oracle is told: per target, the cell it drives to and the landmark point it faces
+    there. The cells are the true PVPs, or ``goal_cells`` in a changed world
+    (:func:`~alcon.sim.changed.oracle_goal_cells`: where the change hides the landmark from its PVP,
+    a cell that sees it)."""
+
+    needs_truth = True
+
+    def __init__(self, truth: EpisodeSpec, goal_cells: NDArray[np.int64] | None = None):
+        self._truth = truth
+        self._moved = goal_cells is not None
+        self._pvps = np.array([t.pvp_cell for t in truth.targets] if goal_cells is None else goal_cells, dtype=np.int64).reshape(-1, 2)
+        self._target_xy = facing_points(truth)
+
+    def reset(self, obs: Observation, rng: np.random.Generator) -> None:
+        super().reset(obs, rng)
+        if self._moved:  # face the landmark from the cells driven to, on the planning grid
+            self._target_xy = facing_points(self._truth, obs.internal.cell_to_world(self._pvps))
+
+
+class Oracle(ToldGoals):
     """[ours] Told the true PVP (K = 0): goes there once reachable, else explores toward it.
 
     The frontier cost is the geodesic distance to the frontier plus the straight-line distance
-    from the frontier to the nearest true PVP. The truth is given when the oracle is built.
+    from the frontier to the nearest true PVP. The truth is given when the oracle is built
+    (:class:`ToldGoals`).
     """
 
     name = "oracle"
-    needs_truth = True
-
-    def __init__(self, truth: EpisodeSpec):
-        self._pvps = np.array([t.pvp_cell for t in truth.targets], dtype=np.int64)
-        self._target_xy = facing_points(truth)
 
     def choose(self, decision: Decision) -> Choice:
         dist = decision.distance_m(self._pvps)
@@ -111,7 +127,7 @@ class OracleMapConfig:
     :attr:`~alcon.sim.episodes.EpisodeConfig.goal_reach_m`."""
 
 
-class OracleMap(Planner):
+class OracleMap(ToldGoals):
     """[ours] The headroom reference: told the true map and the true PVP(s), it drives the true
     shortest path to the nearest PVP (after phase 1, like every planner).
 
@@ -127,13 +143,13 @@ class OracleMap(Planner):
     """
 
     name = "oracle-map"
-    needs_truth = True
     goes_to_detected_targets = False
 
-    def __init__(self, truth: EpisodeSpec, world: Grid, graph: GridGraph, config: OracleMapConfig = OracleMapConfig()):
-        """``world`` is the true map and ``graph`` the graph of its traversable cells (the scene's)."""
-        self._pvps = np.array([t.pvp_cell for t in truth.targets], dtype=np.int64)
-        self._target_xy = facing_points(truth)
+    def __init__(self, truth: EpisodeSpec, world: Grid, graph: GridGraph, config: OracleMapConfig = OracleMapConfig(),
+                 goal_cells: NDArray[np.int64] | None = None):
+        """``world`` is the true map and ``graph`` the graph of its traversable cells (the scene's);
+        ``goal_cells`` as :class:`ToldGoals` has them."""
+        super().__init__(truth, goal_cells)
         self._world = world
         self._graph = graph
         self.config = config
@@ -187,14 +203,16 @@ class OracleUndrifted(OracleMap):
 
     name = "oracle-undrifted"
 
-    def __init__(self, truth: EpisodeSpec, world_then: Grid, radius_m: float, config: OracleMapConfig = OracleMapConfig()):
-        """``world_then`` is the true map of the world the prior was made in; ``radius_m`` the robot's."""
+    def __init__(self, truth: EpisodeSpec, world_then: Grid, radius_m: float, config: OracleMapConfig = OracleMapConfig(),
+                 goal_cells: NDArray[np.int64] | None = None):
+        """``world_then`` is the true map of the world the prior was made in; ``radius_m`` the robot's;
+        ``goal_cells`` (in the world the robot runs in) as :class:`ToldGoals` has them."""
         placeholder = GridGraph.build(np.zeros((1, 1), bool), world_then.resolution_m)  # made at each decision
-        super().__init__(truth, world_then, placeholder, config)
+        super().__init__(truth, world_then, placeholder, config, goal_cells)
         self._radius_m = radius_m
 
     def reset(self, obs: Observation, rng: np.random.Generator) -> None:
-        Planner.reset(self, obs, rng)  # the world it is told is not the one the robot sees
+        ToldGoals.reset(self, obs, rng)  # the world it is told is not the one the robot sees
 
     def choose(self, decision: Decision) -> Choice:
         internal = decision.obs.internal

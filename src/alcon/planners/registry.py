@@ -40,6 +40,9 @@ from pathlib import Path
 from types import ModuleType
 from typing import Protocol
 
+import numpy as np
+from numpy.typing import NDArray
+
 from alcon.errors import AlconError
 from alcon.learning.fusion import RULES, Rule
 from alcon.planners.base import Planner
@@ -88,7 +91,7 @@ def _nf(*, robot: RobotModel, episode: EpisodeConfig, furnish_seed: int | None, 
 
 def _oracle(*, robot: RobotModel, episode: EpisodeConfig, furnish_seed: int | None, truth: EpisodeSpec | None) -> Planner:
     assert truth is not None  # make_planner refuses a planner that needs the truth without it
-    return Oracle(truth)
+    return Oracle(truth, None if truth.change is None else changed_truth(truth, episode, furnish_seed, robot)[2])
 
 
 def _true_graph_bytes(entry: tuple[Grid, GridGraph]) -> int:
@@ -114,41 +117,48 @@ def true_graph(workspace: str, furnish_seed: int | None, robot: RobotModel) -> t
     return TRUE_GRAPHS.get_or_make((workspace, furnish_seed, robot), make)
 
 
-CHANGED_TRUE_GRAPHS: ByteLru[tuple[object, ...], tuple[Grid, GridGraph]] = ByteLru(TRUE_GRAPH_CACHE_BYTES, _true_graph_bytes)
-"""The changed worlds' maps and graphs (SPEC §4.2) by (workspace, furnish seed, robot, seed,
-episode, start, targets, change), for :func:`changed_true_graph`."""
+ChangedTruth = tuple[Grid, GridGraph, NDArray[np.int64]]
+"""A changed world's true map, its traversable graph and the oracles' goal cells."""
+
+CHANGED_TRUTHS: ByteLru[tuple[object, ...], ChangedTruth] = ByteLru(
+    TRUE_GRAPH_CACHE_BYTES, lambda entry: _true_graph_bytes(entry[:2]) + int(entry[2].nbytes)
+)
+"""The changed worlds' truths (SPEC §4.2) by (workspace, furnish seed, robot, seed, episode, start,
+targets, change, goal reach), for :func:`changed_truth`."""
 
 
-def changed_true_graph(truth: EpisodeSpec, episode: EpisodeConfig, furnish_seed: int | None, robot: RobotModel) -> tuple[Grid, GridGraph]:
+def changed_truth(truth: EpisodeSpec, episode: EpisodeConfig, furnish_seed: int | None, robot: RobotModel) -> ChangedTruth:
     """The map and traversable graph of the world a changed episode runs in, as the simulator's
-    changed scene has them (:func:`~alcon.sim.changed.build_changed_scene`); cached in
-    :data:`CHANGED_TRUE_GRAPHS`."""
-    from alcon.sim.changed import build_changed_scene
+    changed scene has them (:func:`~alcon.sim.changed.build_changed_scene`), and the cells the
+    oracles drive to there (:func:`~alcon.sim.changed.oracle_goal_cells`); cached in
+    :data:`CHANGED_TRUTHS`."""
+    from alcon.sim.changed import build_changed_scene, oracle_goal_cells
     from alcon.sim.scene import Scene
     from alcon.world.catalog import open_workspace
 
-    def make() -> tuple[Grid, GridGraph]:
+    def make() -> ChangedTruth:
         scene, _ = build_changed_scene(Scene(open_workspace(truth.workspace, furnish_seed), robot), truth, episode)
-        return scene.grid, scene.graph
+        return scene.grid, scene.graph, oracle_goal_cells(scene, truth, episode.goal_reach_m)
 
     key = (truth.workspace, furnish_seed, robot, truth.seed, truth.episode, truth.start_cell, tuple(truth.object_ids),
            episode.change, episode.goal_reach_m)
-    return CHANGED_TRUE_GRAPHS.get_or_make(key, make)
+    return CHANGED_TRUTHS.get_or_make(key, make)
 
 
 def _oracle_map(*, robot: RobotModel, episode: EpisodeConfig, furnish_seed: int | None, truth: EpisodeSpec | None) -> Planner:
     assert truth is not None  # make_planner refuses a planner that needs the truth without it
+    config = OracleMapConfig(limit_m=episode.goal_reach_m)
     if truth.change is None:
-        world, graph = true_graph(truth.workspace, furnish_seed, robot)
-    else:
-        world, graph = changed_true_graph(truth, episode, furnish_seed, robot)
-    return OracleMap(truth, world, graph, OracleMapConfig(limit_m=episode.goal_reach_m))
+        return OracleMap(truth, *true_graph(truth.workspace, furnish_seed, robot), config)
+    world, graph, goals = changed_truth(truth, episode, furnish_seed, robot)
+    return OracleMap(truth, world, graph, config, goals)
 
 
 def _oracle_undrifted(*, robot: RobotModel, episode: EpisodeConfig, furnish_seed: int | None, truth: EpisodeSpec | None) -> Planner:
     assert truth is not None
     world_then, _ = true_graph(truth.workspace, furnish_seed, robot)  # the world the prior was made in (SPEC §4.2)
-    return OracleUndrifted(truth, world_then, robot.radius_m, OracleMapConfig(limit_m=episode.goal_reach_m))
+    goals = None if truth.change is None else changed_truth(truth, episode, furnish_seed, robot)[2]
+    return OracleUndrifted(truth, world_then, robot.radius_m, OracleMapConfig(limit_m=episode.goal_reach_m), goals)
 
 
 def _tfp(*, robot: RobotModel, episode: EpisodeConfig, furnish_seed: int | None, truth: EpisodeSpec | None) -> Planner:

@@ -135,3 +135,23 @@ def changed_episode(scene: Scene, spec: EpisodeSpec, config: EpisodeConfig) -> E
     than ``spec``'s; module docstring)."""
     new, record = changed_scene(scene, spec, config)
     return replace(spec, shortest_m=shortest_m(new, spec, config.goal_reach_m), change=record)
+
+
+def oracle_goal_cells(scene: Scene, spec: EpisodeSpec, limit_m: float = math.inf) -> NDArray[np.int64]:
+    """Per target of ``spec``, the planning cell an oracle is told to drive to in ``scene``, the
+    world the episode runs in: the PVP while it lies in the target's success region there; where a
+    changed world hides the landmark from it (a moved object in the view, SPEC §4.2), the region's
+    cell that a shortest way from the PVP reaches first, or the nearest one where none leaves it.
+    A target no cell of ``scene`` sees keeps its PVP."""
+    out = np.array([t.pvp_cell for t in spec.targets], dtype=np.int64).reshape(-1, 2)
+    truth = scene.truth.grid.frame
+    for i, t in enumerate(spec.targets):
+        region = scene.success_region(t.object_id)
+        at = truth.world_to_cell(np.asarray(t.pvp_xy, dtype=np.float64))
+        if len(region) == 0 or (region == at).all(axis=1).any():
+            continue
+        field = scene.goal_field([t.object_id], limit_m)
+        path = field.path_from_source(at) if bool(truth.contains(at)) else np.zeros((0, 2), np.int64)
+        cell = path[0] if len(path) else region[int(np.argmin(((region - at) ** 2).sum(axis=1)))]
+        out[i] = scene.grid.world_to_cell(truth.cell_to_world(cell))
+    return out
