@@ -45,7 +45,8 @@ from numpy.typing import NDArray
 from alcon.planners.base import Choice, Planner
 from alcon.planners.belief import BeliefConfig, BeliefPlanner, ScoreFn, belief_value
 from alcon.planning.decision import Decision, Subgoal
-from alcon.planning.prior_registration import Registration, RegistrationConfig, register_prior, registered_prior
+from alcon.planning.prior_registration import Registration, RegistrationConfig, RigidTransform, register_prior, registered_prior, warp_prior
+from alcon.planning.prior_tracking import TrackingConfig, track_prior
 from alcon.sim.observation import Observation
 from alcon.sim.prior import Prior
 from alcon.sim.robot import RobotModel
@@ -123,6 +124,32 @@ class RegisteredConfig:
     route does not."""
     follow_look_m: float = 1.0
     """On reaching a waypoint, face the route this far beyond it."""
+    track: bool = True
+    """Where the prior is anchored at the start (:attr:`~alcon.sim.prior.Prior.anchored`: a mapped
+    prior), whether the robot tracks itself on it (:mod:`~alcon.planning.prior_tracking`) and
+    drives the prior's own shortest route to the nearest predicted PVP before the belief search
+    (module docstring): on 75 LD-ALC development episodes (seed 4242), +0.086 [+0.041, +0.132]
+    SPL over the search alone. A rigid prior is drifted alike everywhere: nothing to track."""
+    tracking: TrackingConfig = field(default_factory=TrackingConfig)
+    """The tracking registration's window and search."""
+    handover_m: float = 3.0
+    """The prior's route is driven until the robot is this close to a predicted PVP along it; then
+    the belief search takes over."""
+    tracked_k_share: float = 0.3
+    """At the hand-over each candidate's disk is re-centred where the transform puts its
+    prediction, its K narrowed to this share of the prior's ..."""
+    tracked_min_k_m: float = 2.0
+    """... but never below this: the transform is the robot's, a few metres from the PVP."""
+    route_horizon_m: float = 20.0
+    """The route's first this many metres are placed in the internal map (the transform holds
+    near the robot)."""
+    block_ahead_m: float = 1.0
+    """Where the internal map cannot follow the route (a door closed since the prior), the route's
+    next this many metres ..."""
+    block_radius_m: float = 0.3
+    """... are blocked on the prior this far around, and the route is planned again ..."""
+    max_blocks: int = 20
+    """... at most this many times an episode; then the belief search takes over."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -167,10 +194,28 @@ class RegisteredBeliefPlanner(BeliefPlanner):
         self._searched = 0.0
         self.candidates: tuple[CandidateRegistration, ...] = ()
         """What registration did for each candidate at the last decision."""
+        self.transform = RigidTransform()
+        """Where the prior lies around the robot (prior to internal map), while it is tracked."""
+        self._tracking = (self.registered_config.track and obs.prior.anchored and obs.prior.grid.shape == obs.internal.shape)
+        self._prior_routes: list[GeodesicField | None] | None = None
+        self._blocked = np.zeros(obs.prior.grid.shape, dtype=bool) if self._tracking else np.zeros((0, 0), dtype=bool)
+        self._blocks = 0
+        self._tracked_prior: Prior | None = None
 
     def choose(self, decision: Decision) -> Choice:
         if self.prior_failed:
             return self._recovery(decision)
+        if self._tracking and self._tracked_prior is None:
+            robot_xy = decision.obs.internal.cell_to_world(decision.obs.cell)
+            self.transform, _ = track_prior(self.transform, decision.obs.internal.cells, decision.obs.prior.grid.cells,
+                                            decision.obs.internal.frame, robot_xy, self.registered_config.tracking)
+            route = self._drive_prior_route(decision)
+            if route is not None:
+                return route
+            self._tracked_prior = self._hand_over(decision.obs.prior)
+        if self._tracked_prior is not None:
+            decision = copy.copy(decision)
+            decision.obs = replace(decision.obs, prior=self._tracked_prior)
         registered = self._register(decision)
         for _ in range(len(self._spent)):
             if registered is None or not self._spend(registered):
@@ -185,6 +230,98 @@ class RegisteredBeliefPlanner(BeliefPlanner):
             if follow is not None:
                 choice = replace(choice, subgoal=follow, reason="route")
         return replace(choice, registrations=self.candidates)
+
+    def _hand_over(self, prior: Prior) -> Prior:
+        """The prior the belief search reads from now on: each prediction where the transform puts
+        it, K narrowed (``tracked_k_share``, ``tracked_min_k_m``), the prior around it placed by the
+        transform; the registrations held so far were of the prior as it came."""
+        c = self.registered_config
+        predictions = self.transform.apply(np.asarray(prior.predictions_xy, dtype=np.float64))
+        k_m = tuple(max(c.tracked_min_k_m, c.tracked_k_share * k) if math.isfinite(k) else k for k in prior.k_m)
+        cells = prior.grid.cells
+        for xy, k in zip(predictions, k_m, strict=True):  # as far as a registration of the disk may look
+            reach_m = min(k, c.registration.max_translation_m) + c.registration.window_radius_m + 1.0
+            cells = warp_prior(cells, prior.grid.frame, self.transform, xy, reach_m)
+        self._held = {}
+        return Prior(Grid(cells, prior.grid.frame), tuple((float(x), float(y)) for x, y in predictions), k_m, prior.k_error, prior.anchored)
+
+    def _prior_route_fields(self, prior: Prior) -> list[GeodesicField | None]:
+        """Per candidate, the geodesic field from its prediction over the prior's traversable cells
+        (its unknown cells block) less those blocked; None where no such cell lies within 2 m."""
+        mask = traversable_mask(prior.grid, self.robot.radius_m, unknown_blocks=True) & ~self._blocked
+        graph = GridGraph.build(mask, prior.grid.resolution_m)
+        free = np.argwhere(mask)
+        fields: list[GeodesicField | None] = []
+        for pred in prior.predictions_xy:
+            cell = prior.grid.world_to_cell(np.asarray(pred, dtype=np.float64))
+            if not (bool(prior.grid.frame.contains(cell)) and mask[cell[0], cell[1]]):
+                if not len(free):
+                    fields.append(None)
+                    continue
+                d2 = ((free - cell) ** 2).sum(axis=1)
+                j = int(np.argmin(d2))
+                if d2[j] * prior.grid.resolution_m**2 > 4.0:
+                    fields.append(None)
+                    continue
+                cell = free[j]
+            fields.append(graph.field(cell[None, :]))
+        return fields
+
+    def _drive_prior_route(self, decision: Decision) -> Choice | None:
+        """The waypoint along the prior's route from where the robot stands on the prior to the
+        nearest prediction, placed in the internal map by the transform: the farthest cell of its
+        first ``route_horizon_m`` that the internal map reaches by a way about as short
+        (``follow_slack``); None within ``handover_m`` of every prediction, where no route leaves the
+        robot's prior cell (or a cell within 1 m), or once the route has been blocked ``max_blocks`` times."""
+        c = self.registered_config
+        obs = decision.obs
+        prior = obs.prior.grid
+        res = prior.resolution_m
+        if self._prior_routes is None:
+            self._prior_routes = self._prior_route_fields(obs.prior)
+        at = prior.world_to_cell(self.transform.to_prior(obs.internal.cell_to_world(obs.cell)))
+        reach = int(math.ceil(1.0 / res))
+        best: tuple[float, GeodesicField, NDArray[np.int64]] | None = None
+        for f in self._prior_routes:
+            if f is None:
+                continue
+            start = at
+            left_m = float(f.at(at))
+            if not math.isfinite(left_m):  # the nearest cell of the route within 1 m
+                lo, hi = np.maximum(at - reach, 0), np.minimum(at + reach + 1, prior.shape)
+                near = np.argwhere(np.isfinite(f.distance_m[lo[0] : hi[0], lo[1] : hi[1]])) + lo
+                if not len(near):
+                    continue
+                start = near[int(np.argmin(((near - at) ** 2).sum(axis=1)))]
+                left_m = float(f.at(start))
+            if best is None or left_m < best[0]:
+                best = (left_m, f, start)
+        if best is None or best[0] <= c.handover_m:
+            return None
+        left_m, f, start = best
+        path = f.path_from_source(start)[::-1]  # the robot's prior cell ... the prediction
+        along_m = left_m - f.distance_m[path[:, 0], path[:, 1]]
+        path, along_m = path[along_m <= c.route_horizon_m], along_m[along_m <= c.route_horizon_m]
+        cells = obs.internal.world_to_cell(self.transform.apply(prior.cell_to_world(path)))
+        inside = obs.internal.frame.contains(cells)
+        cells, along_m = cells[inside], along_m[inside]
+        if not len(cells):
+            return None
+        dist_m = decision.distance_m(cells)
+        ok = np.flatnonzero(dist_m <= (1.0 + c.follow_slack) * along_m + 2 * res)
+        k = int(ok.max()) if len(ok) else -1
+        if k < 0 or dist_m[k] < 0.5:  # the internal map does not follow the route: block it ahead and plan again
+            self._blocks += 1
+            if self._blocks > c.max_blocks:
+                return None
+            half = int(round(c.block_radius_m / res))
+            first = max(k, 0)
+            for r, q in path[first : min(len(path) - 1, first + int(round(c.block_ahead_m / res))) + 1]:
+                self._blocked[max(r - half, 0) : r + half + 1, max(q - half, 0) : q + half + 1] = True
+            self._prior_routes = None
+            return self._drive_prior_route(decision)
+        look = obs.internal.cell_to_world(cells[min(len(cells) - 1, k + int(round(c.follow_look_m / res)))])
+        return Choice(Subgoal.at(cells[k], (float(look[0]), float(look[1]))), "route")
 
     def _follow(self, decision: Decision) -> Subgoal | None:
         """The waypoint along the route to the nearest reachable PVP: the farthest cell of it
@@ -302,7 +439,7 @@ class RegisteredBeliefPlanner(BeliefPlanner):
         else:
             decision.frontiers  # noqa: B018 - computed once, shared with the copy (they do not read the prior)
             view = copy.copy(decision)
-            view.obs = replace(obs, prior=Prior(Grid(grid, prior.grid.frame), disks[0], disks[1], prior.k_error))
+            view.obs = replace(obs, prior=Prior(Grid(grid, prior.grid.frame), disks[0], disks[1], prior.k_error, prior.anchored))
         if c.routes and same_frame:
             self._routes = [self._route_field(view, centre) if good or c.prior_routes else None
                             for centre, good in zip(centres, kept, strict=True)]

@@ -161,6 +161,13 @@ class Registration:
         return (px + self.dx_m + c * (x - px) - s * (y - py), py + self.dy_m + s * (x - px) + c * (y - py))
 
     @property
+    def transform(self) -> RigidTransform:
+        """The registration as a transform of the whole prior: ``pred + d + R(p - pred) = R p + (pred + d - R pred)``."""
+        px, py = self.predicted_xy
+        c, s = math.cos(self.dtheta_rad), math.sin(self.dtheta_rad)
+        return RigidTransform(self.dtheta_rad, px + self.dx_m - (c * px - s * py), py + self.dy_m - (s * px + c * py))
+
+    @property
     def radius95_m(self) -> float:
         """The 95% radius of the registered PVP's position error: sqrt(5.991·λ_max(Σ_xy)) (as K, SPEC §1)."""
         return float(math.sqrt(5.991 * max(float(np.linalg.eigvalsh(self.covariance[:2, :2])[-1]), 0.0)))
@@ -492,27 +499,61 @@ def _thinned(q: NDArray[np.float64], spacing_cells: float) -> NDArray[np.float64
     return np.ascontiguousarray(q[np.sort(first)])
 
 
-def registered_prior(prior_cells: NDArray[np.uint8], frame: GridFrame, registration: Registration, radius_m: float) -> NDArray[np.uint8]:
-    """A copy of ``prior_cells`` (on ``frame``) with the square of half-side ``radius_m`` around the
-    registered PVP replaced by the prior as the registration places it: each cell there takes the
-    value of the prior cell its centre maps back to (nearest), UNKNOWN off the grid. The rest is the
-    prior as it came (a mapped prior is bent: the registration holds near the window only)."""
+@dataclass(frozen=True)
+class RigidTransform:
+    """``x = R(theta) p + t``: a prior point ``p`` (m) to the internal map (m)."""
+
+    theta_rad: float = 0.0
+    """Rotation (rad, counter-clockwise)."""
+    tx_m: float = 0.0
+    """Translation along x (m)."""
+    ty_m: float = 0.0
+    """Translation along y (m)."""
+
+    def apply(self, prior_xy: ArrayLike) -> NDArray[np.float64]:
+        """Where the prior points ``(..., 2)`` lie in the internal map (m)."""
+        p = np.asarray(prior_xy, dtype=np.float64)
+        c, s = math.cos(self.theta_rad), math.sin(self.theta_rad)
+        return np.stack([c * p[..., 0] - s * p[..., 1] + self.tx_m, s * p[..., 0] + c * p[..., 1] + self.ty_m], axis=-1)
+
+    def to_prior(self, world_xy: ArrayLike) -> NDArray[np.float64]:
+        """The prior points that land at the internal map's points ``(..., 2)`` (m): the inverse."""
+        x = np.asarray(world_xy, dtype=np.float64)
+        dx, dy = x[..., 0] - self.tx_m, x[..., 1] - self.ty_m
+        c, s = math.cos(self.theta_rad), math.sin(self.theta_rad)
+        return np.stack([c * dx + s * dy, -s * dx + c * dy], axis=-1)
+
+    def then(self, registration: Registration) -> RigidTransform:
+        """This transform followed by ``registration`` (which moves its window's points further)."""
+        step = registration.transform
+        c, s = math.cos(step.theta_rad), math.sin(step.theta_rad)
+        return RigidTransform(self.theta_rad + step.theta_rad, c * self.tx_m - s * self.ty_m + step.tx_m,
+                              s * self.tx_m + c * self.ty_m + step.ty_m)
+
+
+def warp_prior(prior_cells: NDArray[np.uint8], frame: GridFrame, transform: RigidTransform, centre_xy: ArrayLike,
+               radius_m: float) -> NDArray[np.uint8]:
+    """A copy of ``prior_cells`` (on ``frame``) with the square of half-side ``radius_m`` around
+    ``centre_xy`` (m, internal map) replaced by the prior as ``transform`` places it: each cell there
+    takes the value of the prior cell its centre maps back to (nearest), UNKNOWN off the grid."""
     prior: NDArray[np.uint8] = np.asarray(prior_cells, dtype=np.uint8)
     out: NDArray[np.uint8] = np.array(prior, copy=True)
-    centre = frame.world_to_cell(registration.registered_xy())
+    centre = frame.world_to_cell(np.asarray(centre_xy, dtype=np.float64))
     half = int(math.ceil(radius_m / frame.resolution_m))
     lo, hi = np.maximum(centre - half, 0), np.minimum(centre + half + 1, prior.shape)
     if (hi <= lo).any():
         return out
     rr, cc = np.mgrid[lo[0] : hi[0], lo[1] : hi[1]]
-    xy = frame.cell_to_world(np.stack([rr, cc], axis=-1))
-    # The inverse of p -> pred + t + R(dtheta)(p - pred): p = pred + R(-dtheta)(x - pred - t).
-    px, py = registration.predicted_xy
-    dx, dy = xy[..., 0] - px - registration.dx_m, xy[..., 1] - py - registration.dy_m
-    c, s = math.cos(registration.dtheta_rad), math.sin(registration.dtheta_rad)
-    source = frame.world_to_cell(np.stack([px + c * dx + s * dy, py - s * dx + c * dy], axis=-1))
+    source = frame.world_to_cell(transform.to_prior(frame.cell_to_world(np.stack([rr, cc], axis=-1))))
     inside = frame.contains(source)
     window = np.full(rr.shape, UNKNOWN, dtype=prior.dtype)
     window[inside] = prior[source[inside, 0], source[inside, 1]]
     out[lo[0] : hi[0], lo[1] : hi[1]] = window
     return out
+
+
+def registered_prior(prior_cells: NDArray[np.uint8], frame: GridFrame, registration: Registration, radius_m: float) -> NDArray[np.uint8]:
+    """A copy of ``prior_cells`` (on ``frame``) with the square of half-side ``radius_m`` around the
+    registered PVP replaced by the prior as the registration places it (:func:`warp_prior`). The
+    rest is the prior as it came (a mapped prior is bent: the registration holds near the window only)."""
+    return warp_prior(prior_cells, frame, registration.transform, registration.registered_xy(), radius_m)

@@ -184,7 +184,7 @@ class EpisodeSpec:
         predictions, k_m = tuple(t.pred_xy for t in self.targets), tuple(t.k_m for t in self.targets)
         if self.traversal is not None:
             grid = partial(mapped_grid, self.traversal, scene.opaque, scene.grid.frame, scene.workspace.trajectory)
-            return Prior(grid, predictions, k_m, k_error="gaussian")
+            return Prior(grid, predictions, k_m, k_error="gaussian", anchored=True)
         t0 = self.targets[0]
         drift = Drift(t0.pvp_xy, (t0.pred_xy[0] - t0.pvp_xy[0], t0.pred_xy[1] - t0.pvp_xy[1]), t0.rotation_rad)
         return Prior(partial(drift.moved_grid, scene.grid), predictions, k_m)

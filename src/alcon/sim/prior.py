@@ -104,6 +104,11 @@ class Prior:
     """What K means: ``uniform``, the error is uniform in the disk of radius K (the rigid model,
     the paper's protocol, SPEC §4.6); ``gaussian``, K is the 95% radius of a covariance's largest
     axis, ``K = sqrt(5.991 lambda_max)``, as a SLAM front-end reports it (the mapped model, SPEC §4.1)."""
+    anchored: bool = False
+    """Whether the prior is exact where the robot starts, its error growing along the route that
+    made it (the mapped model, SPEC §4.1: a SLAM front-end's map, anchored at the robot's pose), so
+    that the robot can track itself on it from the start; False: the whole map is drifted alike
+    (the rigid model, SPEC §4.6)."""
 
     def __post_init__(self, source: Grid | Callable[[], Grid]) -> None:
         if isinstance(source, Grid):
