@@ -13,10 +13,12 @@ from collections.abc import Callable
 import numpy as np
 import pytest
 
+from alcon.planners.base import Choice
 from alcon.planners.belief import BeliefConfig, BeliefPlanner
 from alcon.planners.geometric import NearestFrontier
 from alcon.planners.registered import RegisteredBeliefPlanner, RegisteredConfig, Route, _detour_m
 from alcon.planning.decision import Decision
+from alcon.planning.prior_registration import RigidTransform
 from alcon.sim.detection import DetectionConfig
 from alcon.sim.observation import Observation
 from alcon.sim.prior import Drift, Prior
@@ -209,3 +211,69 @@ def test_a_registered_disk_searched_out_is_given_up_for_alcon_plus_disk(prior_l_
         assert shown.registration is not None and not shown.used
         assert shown.centre_xy == pred and shown.radius_m == 2.5
     assert not planner.prior_failed
+
+
+def corridor_decision(prior_shift_cells: int, pred_cell: tuple[int, int], anchored: bool = True,
+                      door_col: int | None = None, known_to: int = 60) -> Decision:
+    """A 1.6 m corridor (rows 60..75, cols 10..190, walled one cell thick), known to the robot at
+    (68, 20) up to column ``known_to``; its prior is the corridor moved ``prior_shift_cells`` east
+    (0.1 m each), K = 3 m; with ``door_col`` the world has the corridor closed there since."""
+    truth = np.full((140, 200), UNKNOWN, dtype=np.uint8)
+    truth[59:77, 9:192] = OCCUPIED
+    truth[60:76, 10:191] = FREE
+    prior = np.full_like(truth, UNKNOWN)
+    prior[:, prior_shift_cells:] = truth[:, : 200 - prior_shift_cells]
+    internal = truth.copy()
+    if door_col is not None:
+        internal[60:76, door_col] = OCCUPIED
+    internal[:, known_to + 1 :] = UNKNOWN
+    robot = (68, 20)
+    obs = Observation(Grid.from_cells(internal), (slice(0, 140), slice(0, 200)), robot, xy(robot), 0.0, (), ("bed",),
+                      Prior(Grid.from_cells(prior), (xy(pred_cell),), (3.0,), anchored=anchored), 5, np.array([robot]),
+                      np.full(internal.shape, np.inf))
+    return Decision(obs, RobotModel())
+
+
+def planned(d: Decision) -> tuple[RegisteredBeliefPlanner, Choice]:
+    planner = RegisteredBeliefPlanner(NearestFrontier(), robot=FIXED)
+    planner.reset(d.obs, np.random.default_rng(0))
+    return planner, planner.plan(d)
+
+
+@pytest.mark.parametrize("shift", [0, 5])
+def test_on_an_anchored_prior_the_robot_drives_the_priors_route(shift: int) -> None:
+    # The prediction lies 16 m down the corridor on the prior. Tracked (the window holds the
+    # corridor's west end, so the shift is seen: the transform moves the prior 0.5 m west), the
+    # route runs along row 68; its farthest cell the internal map reaches is the known area's
+    # last column, 60, facing the route 1 m beyond it.
+    planner, choice = planned(corridor_decision(shift, (68, 180 + shift)))
+    assert planner.transform.tx_m == pytest.approx(-0.1 * shift) and planner.transform.ty_m == 0.0
+    assert planner.transform.theta_rad == 0.0
+    assert choice.reason == "route" and choice.subgoal is not None
+    assert choice.subgoal.cell == (68, 60) and choice.subgoal.look_at_xy == pytest.approx(xy((68, 70)))
+
+
+def test_near_the_prediction_the_belief_search_takes_over_around_the_tracked_pvp() -> None:
+    # The prediction (68, 50) on the prior moved 0.5 m east lies 3 m from the robot along the
+    # route: within handover_m. The disk moves where the transform puts it, (68, 45), and its K
+    # narrows to max(2 m, 0.3 K).
+    planner, choice = planned(corridor_decision(5, (68, 50)))
+    assert choice.reason == "belief"
+    (shown,) = choice.registrations
+    assert math.dist(shown.centre_xy, xy((68, 45))) <= 0.1 * math.sqrt(2) and shown.radius_m <= 2.0
+
+
+def test_a_rigid_prior_is_not_tracked_and_a_closed_route_is_not_driven() -> None:
+    planner, choice = planned(corridor_decision(5, (68, 185), anchored=False))
+    assert choice.reason == "belief" and planner.transform == RigidTransform()
+    # Anchored, but the corridor closed at column 40 since the prior, in view: the route is blocked
+    # there on the prior and leads nowhere else, so the belief search takes over at once, on the
+    # tracked disk (the prior is exact: the prediction itself, K narrowed to 2 m), which no
+    # frontier the robot can reach leads to.
+    planner, choice = planned(corridor_decision(0, (68, 180), door_col=40))
+    assert choice.reason == "done" and choice.subgoal is None
+    (shown,) = choice.registrations
+    assert shown.centre_xy == pytest.approx(xy((68, 180))) and shown.radius_m == 2.0
+    # Not in view (the robot sees only to column 35): the route is driven to the known area's end.
+    _, choice = planned(corridor_decision(0, (68, 180), door_col=40, known_to=35))
+    assert choice.reason == "route" and choice.subgoal is not None and choice.subgoal.cell == (68, 35)

@@ -28,6 +28,21 @@ of its own: it registers each candidate's prior window against the internal map
   ``follow_routes`` drives along the route while the robot is far from every disk. On 40 LD-ALC
   episodes (seed 4242) neither helped (README).
 
+On an **anchored** prior (:attr:`~alcon.sim.prior.Prior.anchored`: a mapped one, exact where the
+robot starts and bent farther back, SPEC §4.1) the search is preceded by a drive along the prior's
+own route (``track``):
+
+* the robot **tracks** itself on the prior (:func:`~alcon.planning.prior_tracking.track_prior`): a
+  rigid transform of the prior around it, from the identity at the start, registered again at each
+  decision within a small search of the last;
+* it drives the prior's shortest route (over the prior's free cells) from where it stands on the
+  prior to the nearest prediction, placed in the internal map by the transform: the farthest cell of
+  it that the internal map reaches by a way about as short (``oracle-map``'s rule on the placed
+  route). Where the internal map cannot follow the route (a door closed since the prior), the route
+  is blocked there on the prior and planned again: negative information about the routes through it;
+* within ``handover_m`` of a prediction along the route, the belief search above takes over, on
+  disks re-centred where the transform puts the predictions and narrowed (``tracked_k_share``).
+
 The rest is ``alcon+``'s (:class:`~alcon.planners.belief.BeliefPlanner`), but for one option: where the
 prior says K is a covariance's 95% radius (a mapped prior, :attr:`~alcon.sim.prior.Prior.k_error`),
 each disk is weighed by that Gaussian (``BeliefConfig.gaussian_k``), not uniformly.
@@ -51,7 +66,7 @@ from alcon.sim.observation import Observation
 from alcon.sim.prior import Prior
 from alcon.sim.robot import RobotModel
 from alcon.world.geodesic import GeodesicField, GridGraph
-from alcon.world.grid import FREE, UNKNOWN, Grid
+from alcon.world.grid import FREE, OCCUPIED, UNKNOWN, Grid
 from alcon.world.traversability import traversable_mask
 
 
@@ -137,7 +152,9 @@ class RegisteredConfig:
     the belief search takes over."""
     tracked_k_share: float = 0.3
     """At the hand-over each candidate's disk is re-centred where the transform puts its
-    prediction, its K narrowed to this share of the prior's ..."""
+    prediction, its K narrowed to this share of the prior's (the tracked PVP's error there is 0.23 K
+    at the median, 0.65 K at the 95th percentile, on 67 development episodes; a disk of 0.65 K
+    scored 0.032 less) ..."""
     tracked_min_k_m: float = 2.0
     """... but never below this: the transform is the robot's, a few metres from the PVP."""
     route_horizon_m: float = 20.0
@@ -148,6 +165,11 @@ class RegisteredConfig:
     next this many metres ..."""
     block_radius_m: float = 0.3
     """... are blocked on the prior this far around, and the route is planned again ..."""
+    block_seen: bool = True
+    """Whether a route is blocked as soon as the internal map has a wall on its next
+    ``block_ahead_m`` beyond the farthest cell it reaches (a closed door seen from afar), not only
+    once the robot stands where it cannot go on: +0.017 [+0.002, +0.033] SPL on 79 LD-ALC
+    development episodes (seed 4242)."""
     max_blocks: int = 20
     """... at most this many times an episode; then the belief search takes over."""
 
@@ -196,26 +218,28 @@ class RegisteredBeliefPlanner(BeliefPlanner):
         """What registration did for each candidate at the last decision."""
         self.transform = RigidTransform()
         """Where the prior lies around the robot (prior to internal map), while it is tracked."""
-        self._tracking = (self.registered_config.track and obs.prior.anchored and obs.prior.grid.shape == obs.internal.shape)
+        self._tracking = self.registered_config.track and obs.prior.anchored
         self._prior_routes: list[GeodesicField | None] | None = None
-        self._blocked = np.zeros(obs.prior.grid.shape, dtype=bool) if self._tracking else np.zeros((0, 0), dtype=bool)
+        self._blocked = np.zeros(obs.prior.grid.shape, dtype=bool)
+        self._route_frame = obs.prior.grid.frame
         self._blocks = 0
+        self._handed: tuple[tuple[tuple[float, float], ...], tuple[float, ...]] | None = None
         self._tracked_prior: Prior | None = None
 
     def choose(self, decision: Decision) -> Choice:
         if self.prior_failed:
             return self._recovery(decision)
-        if self._tracking and self._tracked_prior is None:
-            robot_xy = decision.obs.internal.cell_to_world(decision.obs.cell)
-            self.transform, _ = track_prior(self.transform, decision.obs.internal.cells, decision.obs.prior.grid.cells,
-                                            decision.obs.internal.frame, robot_xy, self.registered_config.tracking)
+        obs = decision.obs
+        if self._tracking and self._handed is None and obs.prior.grid.frame == obs.internal.frame:
+            self.transform, _ = track_prior(self.transform, obs.internal.cells, obs.prior.grid.cells, obs.internal.frame,
+                                            obs.internal.cell_to_world(obs.cell), self.registered_config.tracking)
             route = self._drive_prior_route(decision)
             if route is not None:
                 return route
-            self._tracked_prior = self._hand_over(decision.obs.prior)
-        if self._tracked_prior is not None:
+            self._hand_over(obs.prior)
+        if self._handed is not None:
             decision = copy.copy(decision)
-            decision.obs = replace(decision.obs, prior=self._tracked_prior)
+            decision.obs = replace(obs, prior=self._tracked(obs.prior))
         registered = self._register(decision)
         for _ in range(len(self._spent)):
             if registered is None or not self._spend(registered):
@@ -231,19 +255,29 @@ class RegisteredBeliefPlanner(BeliefPlanner):
                 choice = replace(choice, subgoal=follow, reason="route")
         return replace(choice, registrations=self.candidates)
 
-    def _hand_over(self, prior: Prior) -> Prior:
-        """The prior the belief search reads from now on: each prediction where the transform puts
-        it, K narrowed (``tracked_k_share``, ``tracked_min_k_m``), the prior around it placed by the
-        transform; the registrations held so far were of the prior as it came."""
+    def _hand_over(self, prior: Prior) -> None:
+        """From now on the belief search reads each prediction where the transform puts it, its K
+        narrowed (``tracked_k_share``, ``tracked_min_k_m``); the registrations held so far were of
+        the prior as it came."""
         c = self.registered_config
         predictions = self.transform.apply(np.asarray(prior.predictions_xy, dtype=np.float64))
-        k_m = tuple(max(c.tracked_min_k_m, c.tracked_k_share * k) if math.isfinite(k) else k for k in prior.k_m)
-        cells = prior.grid.cells
-        for xy, k in zip(predictions, k_m, strict=True):  # as far as a registration of the disk may look
-            reach_m = min(k, c.registration.max_translation_m) + c.registration.window_radius_m + 1.0
-            cells = warp_prior(cells, prior.grid.frame, self.transform, xy, reach_m)
+        self._handed = (tuple((float(x), float(y)) for x, y in predictions),
+                        tuple(max(c.tracked_min_k_m, c.tracked_k_share * k) if math.isfinite(k) else k for k in prior.k_m))
         self._held = {}
-        return Prior(Grid(cells, prior.grid.frame), tuple((float(x), float(y)) for x, y in predictions), k_m, prior.k_error, prior.anchored)
+
+    def _tracked(self, prior: Prior) -> Prior:
+        """The prior after the hand-over: the tracked predictions and K, and around each the prior
+        placed by the transform, as far as a registration of its disk may look; made again when the
+        internal map's frame has grown (a robot's map)."""
+        if self._tracked_prior is None or self._tracked_prior.grid.frame != prior.grid.frame:
+            assert self._handed is not None
+            c = self.registered_config
+            cells = prior.grid.cells
+            for xy, k in zip(*self._handed, strict=True):
+                reach_m = min(k, c.registration.max_translation_m) + c.registration.window_radius_m + 1.0
+                cells = warp_prior(cells, prior.grid.frame, self.transform, xy, reach_m)
+            self._tracked_prior = Prior(Grid(cells, prior.grid.frame), self._handed[0], self._handed[1], prior.k_error, prior.anchored)
+        return self._tracked_prior
 
     def _prior_route_fields(self, prior: Prior) -> list[GeodesicField | None]:
         """Per candidate, the geodesic field from its prediction over the prior's traversable cells
@@ -277,6 +311,10 @@ class RegisteredBeliefPlanner(BeliefPlanner):
         obs = decision.obs
         prior = obs.prior.grid
         res = prior.resolution_m
+        if self._route_frame != prior.frame:  # the robot's map has grown: its blocks are forgotten
+            self._route_frame = prior.frame
+            self._blocked = np.zeros(prior.shape, dtype=bool)
+            self._prior_routes = None
         if self._prior_routes is None:
             self._prior_routes = self._prior_route_fields(obs.prior)
         at = prior.world_to_cell(self.transform.to_prior(obs.internal.cell_to_world(obs.cell)))
@@ -310,13 +348,16 @@ class RegisteredBeliefPlanner(BeliefPlanner):
         dist_m = decision.distance_m(cells)
         ok = np.flatnonzero(dist_m <= (1.0 + c.follow_slack) * along_m + 2 * res)
         k = int(ok.max()) if len(ok) else -1
-        if k < 0 or dist_m[k] < 0.5:  # the internal map does not follow the route: block it ahead and plan again
+        n_ahead = int(round(c.block_ahead_m / res))
+        ahead = cells[k + 1 : k + 1 + n_ahead]
+        if k < 0 or dist_m[k] < 0.5 or (c.block_seen and (obs.internal.cells[ahead[:, 0], ahead[:, 1]] == OCCUPIED).any()):
+            # the internal map does not follow the route: block it ahead and plan again
             self._blocks += 1
             if self._blocks > c.max_blocks:
                 return None
             half = int(round(c.block_radius_m / res))
             first = max(k, 0)
-            for r, q in path[first : min(len(path) - 1, first + int(round(c.block_ahead_m / res))) + 1]:
+            for r, q in path[first : min(len(path) - 1, first + n_ahead) + 1]:
                 self._blocked[max(r - half, 0) : r + half + 1, max(q - half, 0) : q + half + 1] = True
             self._prior_routes = None
             return self._drive_prior_route(decision)
