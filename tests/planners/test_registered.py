@@ -251,6 +251,7 @@ def test_on_an_anchored_prior_the_robot_drives_the_priors_route(shift: int) -> N
     assert planner.transform.theta_rad == 0.0
     assert choice.reason == "route" and choice.subgoal is not None
     assert choice.subgoal.cell == (68, 60) and choice.subgoal.look_at_xy == pytest.approx(xy((68, 70)))
+    assert choice.tracking is not None and choice.tracking.fits  # for the picture: the window as tracked
 
 
 def test_near_the_prediction_the_belief_search_takes_over_around_the_tracked_pvp() -> None:

@@ -288,3 +288,19 @@ def test_a_registered_prior_is_drawn_over_the_internal_map(episode):
     image = np.asarray(canvas._map_image(state))
     u, v = (int(round(p)) for p in canvas.world_px((x, y)))
     assert (image[v - 1 : v + 2, u - 1 : u + 2] == render.REGISTERED).all(axis=-1).any()  # the PVP's plus
+
+
+def test_the_tracked_prior_around_the_robot_is_drawn(episode):
+    """The window of a route choice's tracking registration (``Choice.tracking``) reaches the
+    frame in TRACKED; a frame without one shows none."""
+    config, spec = episode
+    scene = scene_for(spec.workspace, config.furnish_seed, config.robot)
+    sim = Simulation(scene, spec, config.episode, np.random.default_rng(0))
+    sim.scan()
+    r, c = sim.cell
+    walls = np.array([[r + 4, c + k] for k in range(-2, 3)])
+    canvas = render.EpisodeCanvas(scene, spec, sim.prior, "alcon+reg", registered=True)
+    r0, _, c0, _ = canvas.crop
+    raster = canvas._raster(render.snapshot(sim, None, None, tracked=walls))
+    assert (raster[walls[:, 0] - r0, walls[:, 1] - c0] == render.TRACKED).all()
+    assert not (canvas._raster(render.snapshot(sim, None, None)) == render.TRACKED).all(axis=-1).any()

@@ -21,6 +21,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from alcon.planning.decision import Decision, Subgoal
+from alcon.planning.prior_registration import Registration
 from alcon.sim.detection import Detection
 from alcon.sim.observation import Observation
 
@@ -68,6 +69,9 @@ class Choice:
     registrations: tuple[CandidateRegistration, ...] = ()
     """Per candidate, the registration of its prior against the internal map behind the belief
     (``alcon+reg``); empty for a planner that registers nothing."""
+    tracking: Registration | None = None
+    """The registration of the prior's window around the robot that placed the route driven
+    (``alcon+reg`` on an anchored prior, :mod:`~alcon.planning.prior_tracking`), or None."""
 
     @property
     def cell(self) -> tuple[int, int] | None:

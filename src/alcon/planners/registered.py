@@ -61,7 +61,7 @@ from alcon.planners.base import Choice, Planner
 from alcon.planners.belief import BeliefConfig, BeliefPlanner, ScoreFn, belief_value
 from alcon.planning.decision import Decision, Subgoal
 from alcon.planning.prior_registration import Registration, RegistrationConfig, RigidTransform, register_prior, registered_prior, warp_prior
-from alcon.planning.prior_tracking import TrackingConfig, track_prior
+from alcon.planning.prior_tracking import TrackingConfig, passes, track_prior
 from alcon.sim.observation import Observation
 from alcon.sim.prior import Prior
 from alcon.sim.robot import RobotModel
@@ -231,11 +231,12 @@ class RegisteredBeliefPlanner(BeliefPlanner):
             return self._recovery(decision)
         obs = decision.obs
         if self._tracking and self._handed is None and obs.prior.grid.frame == obs.internal.frame:
-            self.transform, _ = track_prior(self.transform, obs.internal.cells, obs.prior.grid.cells, obs.internal.frame,
-                                            obs.internal.cell_to_world(obs.cell), self.registered_config.tracking)
+            self.transform, tracked = track_prior(self.transform, obs.internal.cells, obs.prior.grid.cells, obs.internal.frame,
+                                                  obs.internal.cell_to_world(obs.cell), self.registered_config.tracking)
             route = self._drive_prior_route(decision)
             if route is not None:
-                return route
+                moved = tracked is not None and passes(tracked, self.registered_config.tracking)
+                return replace(route, tracking=tracked if moved else None)
             self._hand_over(obs.prior)
         if self._handed is not None:
             decision = copy.copy(decision)

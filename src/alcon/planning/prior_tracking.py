@@ -63,6 +63,13 @@ def track_prior(
     placed = warp_prior(prior_cells, frame, transform, robot, config.window_radius_m + config.search_m + 0.5)
     search = RegistrationConfig(window_radius_m=config.window_radius_m, margin_m=0.0, rotation_max_deg=config.rotation_deg)
     reg = register_prior(internal_cells, placed, frame, robot, config.search_m, search)
-    if reg is not None and reg.fits and reg.overlap >= config.min_overlap and reg.runner_up <= config.max_runner_up:
+    if reg is not None and passes(reg, config):
         return transform.then(reg), reg
     return transform, reg
+
+
+def passes(registration: Registration, config: TrackingConfig = TrackingConfig()) -> bool:
+    """Whether a tracking registration moves the transform: it fits, overlaps enough and fits
+    nowhere else nearly as well."""
+    r = registration
+    return r.fits and r.overlap >= config.min_overlap and r.runner_up <= config.max_runner_up

@@ -14,7 +14,8 @@ A frame shows, on the map frame (x right, y up):
 - for a planner that registers its prior (``Choice.registrations``, ``alcon+reg``): each
   candidate's prior window where the registration lays its walls over the internal map (green;
   faint where the registration was not used) and the re-centred, narrowed belief disk with its
-  registered PVP (green ring, plus), with a legend line of its own;
+  registered PVP (green ring, plus), and while it drives the prior's route, the prior's walls
+  around the robot where its tracking lays them (purple), with a legend line of its own;
 - a title: planner, decision index, path length and success.
 
 With ``overlay_prior`` (``alcon render --overlay-prior``, SPEC §4.1) the map layers are instead
@@ -105,6 +106,7 @@ DOOR_CLOSED = (240, 200, 0)
 SEAL = (255, 90, 160)
 MOVED = (0, 170, 190)
 REGISTERED = (0, 190, 120)
+TRACKED = (150, 60, 200)
 
 LEGEND: tuple[tuple[str, tuple[int, int, int]], ...] = (
     ("path", PATH),
@@ -134,6 +136,7 @@ CHANGE_LEGEND: tuple[tuple[str, tuple[int, int, int]], ...] = (
 
 REGISTERED_LEGEND: tuple[tuple[str, tuple[int, int, int]], ...] = (
     ("registered prior walls, disk and PVP (faint: not used)", REGISTERED),
+    ("tracked prior around the robot", TRACKED),
 )
 """The legend line of a planner that registers its prior (``alcon+reg``, issue 25)."""
 
@@ -174,6 +177,9 @@ class FrameState:
     """Score map inside the same window as ``internal``, or None."""
     registered: tuple[RegisteredView, ...] = ()
     """The registered prior of each candidate the planner registered (``Choice.registrations``)."""
+    tracked: NDArray[np.int64] | None = None
+    """``(n, 2)`` grid cells where the prior's walls around the robot land as tracked
+    (``Choice.tracking``), or None."""
 
     @property
     def window(self) -> Crop:
@@ -215,11 +221,13 @@ def snapshot(
     score: NDArray[np.uint8] | None = None,
     final: bool = False,
     registered: tuple[RegisteredView, ...] = (),
+    tracked: NDArray[np.int64] | None = None,
 ) -> FrameState:
     """Copy what a frame needs from a :class:`~alcon.sim.simulation.Simulation` and its decision.
 
     ``score`` is a score map of the full grid's shape (or None); it is cropped like the internal
-    map. ``registered`` is the registered prior of the decision's choice (:func:`registered_views`).
+    map. ``registered`` is the registered prior of the decision's choice (:func:`registered_views`),
+    ``tracked`` the window of its tracking registration.
     """
     rows, cols = sim.internal.known_window()
     if rows.stop <= rows.start or cols.stop <= cols.start:
@@ -241,6 +249,7 @@ def snapshot(
         final=final,
         score=cropped,
         registered=registered,
+        tracked=tracked,
     )
 
 
@@ -382,6 +391,10 @@ class EpisodeCanvas:
             c = c[(c[:, 0] >= r0) & (c[:, 0] < r1) & (c[:, 1] >= c0) & (c[:, 1] < c1)] - (r0, c0)
             alpha = 1.0 if view.used else 0.45
             rgb[c[:, 0], c[:, 1]] = (1 - alpha) * rgb[c[:, 0], c[:, 1]] + alpha * np.asarray(REGISTERED, dtype=np.float64)
+        if state.tracked is not None:
+            c = state.tracked
+            c = c[(c[:, 0] >= r0) & (c[:, 0] < r1) & (c[:, 1] >= c0) & (c[:, 1] < c1)] - (r0, c0)
+            rgb[c[:, 0], c[:, 1]] = TRACKED
         for cells, colour in self._changed:
             rgb[cells[:, 0], cells[:, 1]] = colour
         out: NDArray[np.uint8] = np.clip(np.rint(rgb), 0, 255).astype(np.uint8)
@@ -597,8 +610,10 @@ def record_episode(config: Any, spec: EpisodeSpec, planner: str) -> tuple[list[F
     def trace(step: Step) -> None:
         score = None if step.planner is None else step.planner.score_map(step.decision.obs)
         registered = () if step.choice is None else registered_views(step.choice.registrations)
+        tracking = None if step.choice is None else step.choice.tracking
+        tracked = None if tracking is None else np.asarray(tracking.window_cells, dtype=np.int64).reshape(-1, 2)
         states.append(snapshot(step.sim, step.decision, step.choice.subgoal if step.choice else None, score, final=step.final,
-                               registered=registered))
+                               registered=registered, tracked=tracked))
 
     row = run_episode(config, spec, planner, trace=trace)
     return states, row
@@ -628,7 +643,7 @@ def render_episode(
     prior = spec.prior(scene_for(spec.workspace, config.furnish_seed, config.robot))
     crop = episode_crop(scene, spec, prior, states, overlay_prior=overlay_prior)
     canvas = EpisodeCanvas(scene, spec, prior, planner, crop, max_px, overlay_prior=overlay_prior,
-                           registered=any(s.registered for s in states))
+                           registered=any(s.registered or s.tracked is not None for s in states))
     keep = states if out.suffix.lower() == ".gif" else states[-1:]
     frames = []
     for i, state in enumerate(keep):
