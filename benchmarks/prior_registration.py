@@ -12,7 +12,12 @@ every decision registers candidate 0's prior window against the internal map. It
 * how often the fitness flags the prior (a registration that does not fit) against the truth:
   the window changed (a closed door or a moved or removed object within the window radius of
   the true PVP), the prediction failed (SPEC §4.7), or neither;
-* the median milliseconds per registration, and per decision of the planner.
+* the PVP as **tracked** (:mod:`alcon.planning.prior_tracking`: the prior around the robot registered
+  at each decision within a small search of the last transform, from the identity at the start,
+  as ``alcon+reg`` does on its way): per K bin, at the decisions where the robot stands within
+  ``--near-m`` of the true PVP, the error of candidate 0's prediction placed by the transform
+  beside ``pvp_error_m``;
+* the median milliseconds per registration and per tracking step, and per decision of the planner.
 
 Catastrophic failures (``--failure-rate``; none in the suite) are kept out of the error table
 (their prediction is not the mapped estimate). ``used`` columns: what ``alcon+reg`` would use.
@@ -44,7 +49,8 @@ from alcon.eval.suites import data_dir, suite, suite_workspaces
 from alcon.eval.summary import workspace_set
 from alcon.planners.episode import Step
 from alcon.planners.registered import RegisteredConfig
-from alcon.planning.prior_registration import RegistrationConfig, register_prior
+from alcon.planning.prior_registration import RegistrationConfig, RigidTransform, register_prior
+from alcon.planning.prior_tracking import track_prior
 from alcon.sim.episodes import EpisodeSpec
 from alcon.sim.odometry import wrap_rad
 from alcon.world.change import ChangeConfig
@@ -80,6 +86,9 @@ class Decided:
     dtheta_deg: float
     true_dtheta_deg: float
     ms: float
+    robot_to_pvp_m: float
+    tracked_error_m: float
+    track_ms: float
 
 
 def true_rotation_rad(spec: EpisodeSpec) -> float:
@@ -117,6 +126,7 @@ def play(run: RunConfig, episode: int, planner: str, rate: float, config: Regist
     true_dtheta = math.degrees(true_rotation_rad(spec))
     start_m = math.hypot(t0.pred_xy[0] - spec.start_xy[0], t0.pred_xy[1] - spec.start_xy[1])
     changed: list[bool] = []
+    tracked = [RigidTransform()]
 
     def trace(step: Step) -> None:
         if step.final:
@@ -124,6 +134,10 @@ def play(run: RunConfig, episode: int, planner: str, rate: float, config: Regist
         obs = step.decision.obs
         if not changed:
             changed.append(window_changed(spec, obs.internal.frame, config.window_radius_m))
+        robot_xy = obs.internal.cell_to_world(obs.cell)
+        t = time.perf_counter()
+        tracked[0], _ = track_prior(tracked[0], obs.internal.cells, obs.prior.grid.cells, obs.internal.frame, robot_xy)
+        track = ((time.perf_counter() - t) * 1e3, math.dist(robot_xy, t0.pvp_xy), math.dist(tracked[0].apply(t0.pred_xy), t0.pvp_xy))
         t = time.perf_counter()
         reg = register_prior(obs.internal.cells, obs.prior.grid.cells, obs.internal.frame, obs.prior.predictions_xy[0], obs.prior.k_m[0],
                              config)
@@ -131,13 +145,13 @@ def play(run: RunConfig, episode: int, planner: str, rate: float, config: Regist
         if reg is None:
             rows.append(Decided(rate, episode, workspace_set(spec.workspace), obs.decision, t0.k_m, spec.pvp_error_m, t0.prior_failed,
                                 changed[0], False, math.nan, math.nan, 0, False, math.nan, math.nan, 0, math.nan, start_m, math.nan,
-                                true_dtheta, ms))
+                                true_dtheta, ms, track[1], track[2], track[0]))
             return
         x, y = reg.registered_xy()
         rows.append(Decided(rate, episode, workspace_set(spec.workspace), obs.decision, t0.k_m, spec.pvp_error_m, t0.prior_failed,
                             changed[0], True, math.hypot(x - t0.pvp_xy[0], y - t0.pvp_xy[1]), reg.fitness, reg.overlap, reg.fits,
                             reg.radius95_m, reg.runner_up, len(reg.window_cells), math.hypot(reg.dx_m, reg.dy_m), start_m,
-                            math.degrees(reg.dtheta_rad), true_dtheta, ms))
+                            math.degrees(reg.dtheta_rad), true_dtheta, ms, track[1], track[2], track[0]))
 
     row = run_episode(run, spec, planner, trace=trace)
     return rows, [row.decision_ms_median]
@@ -157,7 +171,7 @@ def gated(r: Decided, config: RegisteredConfig = GATE) -> bool:
             and r.radius95_m + config.radius_margin_m < r.k_m)
 
 
-def report(rows: list[Decided], decision_ms: list[float]) -> None:
+def report(rows: list[Decided], decision_ms: list[float], near_m: float) -> None:
     for rate in sorted({r.rate for r in rows}):
         at = [r for r in rows if r.rate == rate]
         print(f"\nchange rate {rate}: {len({r.episode for r in at})} episodes, {len(at)} decisions")
@@ -193,7 +207,15 @@ def report(rows: list[Decided], decision_ms: list[float]) -> None:
             rot = [abs(r.dtheta_deg - r.true_dtheta_deg) for r in reg if r.fits]
             print(f"rotation: true |dtheta| median {_median([abs(r.true_dtheta_deg) for r in reg]):.1f} deg, "
                   f"|found - true| median {_median(rot):.1f} deg over fitting registrations")
-        print("(b) fitness flags (registered but not fitting) against the truth, per decision and per episode (flagged at any decision)")
+        print(f"(b) the tracked PVP against the prediction where the robot is within {near_m:g} m of the true PVP")
+        print(f"{'K (m)':<7} {'dec':>5} {'eps':>4} {'pred err':>9} {'tracked':>8} {'better':>7}")
+        for a, b in zip(K_EDGES_M[:-1], K_EDGES_M[1:], strict=True):
+            near = [r for r in at if a <= r.k_m < b and not r.prior_failed and r.robot_to_pvp_m <= near_m]
+            label = f"{a:.0f}-{b:.0f}" if math.isfinite(b) else f">{a:.0f}"
+            better = sum(r.tracked_error_m < r.pvp_error_m for r in near) / len(near) if near else math.nan
+            print(f"{label:<7} {len(near):>5} {len({r.episode for r in near}):>4} {_median([r.pvp_error_m for r in near]):>9.2f} "
+                  f"{_median([r.tracked_error_m for r in near]):>8.2f} {better:>7.2f}")
+        print("(c) fitness flags (registered but not fitting) against the truth, per decision and per episode (flagged at any decision)")
         print(f"{'truth':<22} {'decisions':>9} {'flagged':>8} {'episodes':>9} {'flagged':>8}")
         groups = (("window changed", lambda r: r.window_changed and not r.prior_failed),
                   ("prediction failed", lambda r: r.prior_failed),
@@ -205,7 +227,9 @@ def report(rows: list[Decided], decision_ms: list[float]) -> None:
             share = sum(not r.fits for r in sub) / len(sub) if sub else math.nan
             print(f"{name:<22} {len(sub):>9} {share:>8.2f} {len(eps):>9} {len(flagged_eps) / len(eps) if eps else math.nan:>8.2f}")
     ms = [r.ms for r in rows]
+    track_ms = [r.track_ms for r in rows]
     print(f"\nregistration: median {_median(ms):.1f} ms, 90% {np.percentile(ms, 90):.1f} ms, max {max(ms):.1f} ms over {len(ms)} calls; "
+          f"tracking: median {_median(track_ms):.1f} ms, 90% {np.percentile(track_ms, 90):.1f} ms; "
           f"the planner's median decision (median of episode medians) {_median(decision_ms):.1f} ms")
 
 
@@ -217,6 +241,7 @@ def main() -> None:
     ap.add_argument("--planner", default="alcon+", help="the planner played (alcon+ or nf)")
     ap.add_argument("--failure-rate", type=float, default=0.0, help="catastrophic prior failures (SPEC §4.7; 0 in the suite)")
     ap.add_argument("--data-dir", default=str(DATA))
+    ap.add_argument("--near-m", type=float, default=6.0, help="table (b): decisions with the robot this close to the true PVP")
     ap.add_argument("--out", type=Path, default=None)
     args = ap.parse_args()
     import torch
@@ -234,7 +259,7 @@ def main() -> None:
             got, ms = play(run, i, args.planner, rate, config)
             rows += got
             decision_ms += ms
-    report(rows, decision_ms)
+    report(rows, decision_ms, args.near_m)
     if args.out is not None:
         args.out.mkdir(parents=True, exist_ok=True)
         with (args.out / "registration.csv").open("w", newline="") as f:
