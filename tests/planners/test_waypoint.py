@@ -360,6 +360,8 @@ def test_k_below_zero_and_candidates_without_k_are_refused() -> None:
         wp.start(ros(corridor_cells()), [])
     with pytest.raises(AlconError, match="k_error must be one of uniform, gaussian"):
         wp.start(ros(corridor_cells()), FRIDGE, k_error="normal")  # type: ignore[arg-type]
+    with pytest.raises(AlconError, match="anchored must be true or false, got 1"):
+        wp.start(ros(corridor_cells()), FRIDGE, anchored=1)  # type: ignore[arg-type]
     with pytest.raises(AlconError, match="empty"):
         wp.start(RosMap(np.zeros((0, 4), np.int8), 0.1, (0.0, 0.0, 0.0)), FRIDGE)
     with pytest.raises(AlconError, match="call start"):  # nothing was started by the refusals
@@ -527,3 +529,11 @@ def test_the_planner_is_told_what_k_means(k_error: str) -> None:
     wp.start(ros(corridor_cells()), FRIDGE, k_error=k_error)  # type: ignore[arg-type]
     wp.step(ros(corridor_cells()), ROBOT)
     assert wp.decision is not None and wp.decision.obs.prior.k_error == k_error
+
+
+@pytest.mark.parametrize("anchored", [None, False, True])
+def test_the_planner_is_told_whether_the_prior_is_anchored(anchored: bool | None) -> None:
+    wp = WaypointPlanner("nf")
+    wp.start(ros(corridor_cells()), FRIDGE, **({} if anchored is None else {"anchored": anchored}))
+    wp.step(ros(corridor_cells()), ROBOT)
+    assert wp.decision is not None and wp.decision.obs.prior.anchored is bool(anchored)

@@ -164,6 +164,18 @@ def test_the_task_tells_the_planner_what_k_means(k_error: str) -> None:
     assert core.planner.decision.obs.prior.k_error == k_error
 
 
+@pytest.mark.parametrize("anchored", [False, True])
+def test_the_task_tells_the_planner_whether_the_prior_is_anchored(anchored: bool) -> None:
+    data = np.full((30, 30), -1, np.int8)
+    data[5:25, 5:15] = 0
+    m = RosMap(data, 0.1, (0.0, 0.0, 0.0))
+    core = PlannerCore()
+    core.run(StartJob(Task(1, TASK, TaskOptions("nf", anchored=anchored)), m))
+    core.run(StepJob(2, "map", m, (), (1.0, 1.0, 0.0), (), "map"))
+    assert core.planner is not None and core.planner.decision is not None
+    assert core.planner.decision.obs.prior.anchored is anchored
+
+
 def test_a_goal_that_faces_a_detection_carries_its_look_at_point() -> None:
     data = np.full((30, 30), -1, np.int8)
     data[5:25, 5:15] = 0
@@ -186,6 +198,12 @@ def test_task_options_from_parameters() -> None:
     assert task_options("alcon+reg", None, 0, 6.0, "gaussian").k_error == "gaussian"
     with pytest.raises(AlconError, match="candidate_k_error must be one of uniform, gaussian, got 'normal'"):
         task_options("nf", None, 0, 6.0, "normal")
+    assert task_options("alcon+reg", None, 0, 6.0).anchored is False
+    assert task_options("alcon+reg", None, 0, 6.0, "gaussian", True).anchored is True
+    with pytest.raises(AlconError, match="candidate_anchored must be true or false, got 'yes'"):
+        task_options("nf", None, 0, 6.0, "uniform", "yes")
+    with pytest.raises(AlconError, match="candidate_anchored must be true or false, got 1"):
+        task_options("nf", None, 0, 6.0, "uniform", 1)
     for bad in ((" ", None, 0, 6.0), ("nf", "x", 0, 6.0), ("nf", [1, -1], 0, 6.0), ("nf", None, -1, 6.0), ("nf", None, 0, "inf")):
         with pytest.raises(AlconError):
             task_options(*bad)

@@ -59,7 +59,7 @@ from alcon.sim.detection import Detection
 from alcon.sim.episodes import EpisodeConfig
 from alcon.sim.observation import Observation
 from alcon.sim.odometry import wrap_rad
-from alcon.sim.prior import KErrorModel, Prior, k_error_model
+from alcon.sim.prior import KErrorModel, Prior, k_error_model, prior_anchored
 from alcon.sim.robot import RobotModel
 from alcon.sim.simulation import Simulation
 from alcon.world.grid import Grid, GridFrame, heading_rad
@@ -245,14 +245,18 @@ class WaypointPlanner:
 
     # ------------------------------------------------------------------ task
 
-    def start(self, prior_map: Any, candidates: Sequence[Candidate], k_m: float | None = None, k_error: KErrorModel = "uniform") -> None:
+    def start(self, prior_map: Any, candidates: Sequence[Candidate], k_m: float | None = None, k_error: KErrorModel = "uniform",
+              anchored: bool = False) -> None:
         """Begin a task: the prior map, the PVP candidates and K (for candidates without their own).
 
         ``k_error`` says what K means (:attr:`~alcon.sim.prior.Prior.k_error`): ``uniform`` in the
-        disk, or ``gaussian``, the 95% radius of a SLAM's covariance. Everything of an earlier task
-        is forgotten; the planner is built afresh.
+        disk, or ``gaussian``, the 95% radius of a SLAM's covariance. ``anchored`` says whether the
+        prior is exact where the robot starts, its error growing along the route that made it (a
+        SLAM's own map, :attr:`~alcon.sim.prior.Prior.anchored`), or drifted alike everywhere.
+        Everything of an earlier task is forgotten; the planner is built afresh.
         """
         k_error = k_error_model(k_error, "k_error")
+        anchored = prior_anchored(anchored, "anchored")
         prior = read_occupancy(prior_map, "prior map")
         if isinstance(candidates, Candidate):
             candidates = [candidates]
@@ -287,6 +291,7 @@ class WaypointPlanner:
         self._labels = tuple(labels)
         self._k = tuple(ks)
         self._k_error: KErrorModel = k_error
+        self._anchored = anchored
         self._map = PlanningMap(self.config.planning_resolution_m, self.config.frame_margin_m)
         self._views = PoseViews(self.config.robot)
         self._prior: Prior | None = None
@@ -467,7 +472,7 @@ class WaypointPlanner:
         if not first:
             warnings.warn("the internal map outgrew the planning frame: the frame grew and the planner starts afresh", stacklevel=3)
         frame = self._map.frame
-        self._prior = Prior(Grid(self._map.resample(self._prior_map), frame), self._predictions, self._k, self._k_error)
+        self._prior = Prior(Grid(self._map.resample(self._prior_map), frame), self._predictions, self._k, self._k_error, self._anchored)
         self._views.place(frame, shift)
         if first:
             return
@@ -520,7 +525,7 @@ def play_episode(sim: Simulation, planner: WaypointPlanner) -> list[float]:
     prior = sim.prior
     candidates = [Candidate(float(x), float(y), t.label, float(k))
                   for (x, y), k, t in zip(prior.predictions_xy, prior.k_m, sim.spec.targets, strict=True)]
-    planner.start(grid_to_rosmap(prior.grid), candidates, k_error=prior.k_error)
+    planner.start(grid_to_rosmap(prior.grid), candidates, k_error=prior.k_error, anchored=prior.anchored)
     robot = RobotSide(sim)
     robot.start()
     fed = 0

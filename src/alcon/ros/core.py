@@ -61,7 +61,7 @@ from alcon.ros.messages import (
 )
 from alcon.semantics.score_map import SCORE_MAX
 from alcon.sim.episodes import EpisodeConfig
-from alcon.sim.prior import KErrorModel, k_error_model
+from alcon.sim.prior import KErrorModel, k_error_model, prior_anchored
 from alcon.world.grid import FREE, OCCUPIED
 from alcon.world.map_io import RosMap
 
@@ -125,9 +125,12 @@ class TaskOptions:
     """The top of the K range (the ``linear`` w_ALC rule)."""
     k_error: KErrorModel = "uniform"
     """What the candidates' K means (``~candidate_k_error``; :attr:`~alcon.sim.prior.Prior.k_error`)."""
+    anchored: bool = False
+    """Whether the prior is exact where the robot starts (``~candidate_anchored``; :attr:`~alcon.sim.prior.Prior.anchored`)."""
 
 
-def task_options(planner: Any, seed: Any, warmup_decisions: Any, k_max_m: Any, k_error: Any = "uniform") -> TaskOptions:
+def task_options(planner: Any, seed: Any, warmup_decisions: Any, k_max_m: Any, k_error: Any = "uniform",
+                 anchored: Any = False) -> TaskOptions:
     """Options from parameter values (a seed may be an int or a list of ints), validated."""
     if not isinstance(planner, str) or planner.strip() not in PLANNERS:
         raise AlconError(f"unknown planner {planner!r}; planners are {', '.join(PLANNERS)}")
@@ -146,7 +149,8 @@ def task_options(planner: Any, seed: Any, warmup_decisions: Any, k_max_m: Any, k
     if not math.isfinite(k_max) or k_max < 0:
         raise AlconError(f"k_max_m must be a number >= 0 (m), got {k_max_m!r}")
     s: int | tuple[int, ...] | None = None if seed is None or seed == "" else seed if isinstance(seed, int) else tuple(seed)
-    return TaskOptions(planner.strip(), s, warmup_decisions, k_max, k_error_model(k_error, "candidate_k_error"))
+    return TaskOptions(planner.strip(), s, warmup_decisions, k_max, k_error_model(k_error, "candidate_k_error"),
+                       prior_anchored(anchored, "candidate_anchored"))
 
 
 @dataclass(frozen=True)
@@ -590,7 +594,7 @@ class PlannerCore:
         self._last_seq = None
         try:
             planner = WaypointPlanner(o.planner, seed=o.seed, warmup_decisions=o.warmup_decisions, k_max_m=o.k_max_m)
-            planner.start(job.prior, list(job.task.candidates), k_error=o.k_error)
+            planner.start(job.prior, list(job.task.candidates), k_error=o.k_error, anchored=o.anchored)
         except AlconError as err:
             self.log("warn", f"{self.topics.candidates}: the task was not started: {err}")
             return

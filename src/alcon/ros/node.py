@@ -35,7 +35,8 @@ does (explore_lite):
   ``~frame_id`` (of goals when the internal map has none), ``~master_check_s``;
 * read at every task (when a ``PoseArray`` arrives): ``~candidate_labels`` (list of str, one per
   pose), ``~candidate_k_m`` (K in m: one number, or a list with one per pose),
-  ``~candidate_k_error`` (``uniform`` | ``gaussian``: what K means), ``~planner``,
+  ``~candidate_k_error`` (``uniform`` | ``gaussian``: what K means), ``~candidate_anchored`` (bool:
+  the prior is exact where the robot starts, a SLAM's own map), ``~planner``,
   ``~seed`` (int or list of ints; unset: fresh entropy), ``~warmup_decisions``, ``~k_max_m``
   (:class:`~alcon.ros.core.TaskOptions`). The node writes the values it starts with back, so
   ``rosparam get /alcon/planner`` tells.
@@ -151,7 +152,7 @@ def node_config_from_params(get: Any) -> NodeConfig:
     display = DisplayTopics(**{f.name: str(get(f"~{f.name}_topic", getattr(d.display, f.name))) for f in fields(DisplayTopics)})
     options = task_options(get("~planner", d.options.planner), get("~seed", d.options.seed),
                            get("~warmup_decisions", d.options.warmup_decisions), get("~k_max_m", d.options.k_max_m),
-                           get("~candidate_k_error", d.options.k_error))
+                           get("~candidate_k_error", d.options.k_error), get("~candidate_anchored", d.options.anchored))
     sync = SyncConfig(_number(get, "sync_timeout_s", d.sync.sync_timeout_s), _number(get, "replan_period_s", d.sync.replan_period_s),
                       _number(get, "goal_tolerance_m", d.sync.goal_tolerance_m))
     master_check_s = _number(get, "master_check_s", d.master_check_s)
@@ -233,7 +234,8 @@ class PlannerNode:
         params: dict[str, Any] = {f"{f.name}_topic": getattr(c.topics, f.name) for f in fields(Topics)}
         params.update({f"{f.name}_topic": getattr(c.display, f.name) for f in fields(DisplayTopics)})
         params.update(planner=c.options.planner, warmup_decisions=c.options.warmup_decisions, k_max_m=c.options.k_max_m,
-                      candidate_k_error=c.options.k_error, sync_timeout_s=c.sync.sync_timeout_s, replan_period_s=c.sync.replan_period_s,
+                      candidate_k_error=c.options.k_error, candidate_anchored=c.options.anchored, sync_timeout_s=c.sync.sync_timeout_s,
+                      replan_period_s=c.sync.replan_period_s,
                       goal_tolerance_m=c.sync.goal_tolerance_m, frame_id=c.frame_id, master_check_s=c.master_check_s,
                       pose_source=c.pose_source, goal_interface=c.goal_interface, map_frame=c.map_frame, base_frame=c.base_frame,
                       move_base_action=c.move_base_action, progress_timeout_s=c.progress_timeout_s)
@@ -285,7 +287,8 @@ class PlannerNode:
             k_m = rospy.get_param("~candidate_k_m", None)
             options = task_options(rospy.get_param("~planner", o.planner), rospy.get_param("~seed", o.seed),
                                    rospy.get_param("~warmup_decisions", o.warmup_decisions), rospy.get_param("~k_max_m", o.k_max_m),
-                                   rospy.get_param("~candidate_k_error", o.k_error))
+                                   rospy.get_param("~candidate_k_error", o.k_error),
+                                   rospy.get_param("~candidate_anchored", o.anchored))
         except AlconError as err:
             self._log("warn", f"{self.topics.candidates}: {err}; task ignored")
             return

@@ -75,7 +75,7 @@ class EpisodeRobot:
         """The planner node's options that make its choices the benchmark's."""
         s = self.spec
         return TaskOptions(planner, (s.seed, s.episode, 2), self.config.episode.rf_decisions, self.config.episode.k_max_m,
-                           self.sim.prior.k_error)
+                           self.sim.prior.k_error, self.sim.prior.anchored)
 
     def begin(self) -> None:
         """The start scan."""
@@ -273,7 +273,7 @@ class RobotLink(ABC):
         rospy, node = self._rospy, self.node
         params: dict[str, Any] = {
             "candidate_labels": [c.label for c in candidates], "candidate_k_m": [float(c.k_m or 0.0) for c in candidates],
-            "candidate_k_error": options.k_error,
+            "candidate_k_error": options.k_error, "candidate_anchored": options.anchored,
             "planner": options.planner, "warmup_decisions": options.warmup_decisions, "k_max_m": options.k_max_m,
         }
         if options.seed is not None:

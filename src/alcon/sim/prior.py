@@ -77,6 +77,14 @@ def k_error_model(value: object, name: str) -> KErrorModel:
     return value  # type: ignore[return-value]
 
 
+def prior_anchored(value: object, name: str) -> bool:
+    """``value`` as :attr:`Prior.anchored` (a bool, not 0/1 or a string); :class:`AlconError` naming
+    ``name`` otherwise."""
+    if not isinstance(value, bool):
+        raise AlconError(f"{name} must be true or false, got {value!r}")
+    return value
+
+
 _MAKERS: weakref.WeakKeyDictionary[Prior, Callable[[], Grid]] = weakref.WeakKeyDictionary()
 """How each :class:`Prior` not read yet makes its grid, kept here and not on the prior: a drift
 model's maker holds the truth (the true map it moves, the true route), and a planner is handed the

@@ -13,7 +13,8 @@
   subscribed): alcon/frontiers, alcon/candidates_viz, alcon/score_map, alcon/belief, alcon/path.
   The task's candidates come with two parameters its publisher sets: ~candidate_labels (one label
   per pose of the PoseArray) and ~candidate_k_m (K in m: a number, or one per pose), and may set
-  ~candidate_k_error (what K means; the launch file's value otherwise).
+  ~candidate_k_error (what K means) and ~candidate_anchored (whether the prior is exact where the
+  robot starts), the launch file's values otherwise.
 -->
 <launch>
   <!-- The planner a task runs (read again at every task). -->
@@ -22,6 +23,7 @@
   <arg name="warmup_decisions" default="0" doc="steps decided by the random-frontier planner first (the LD-ALC protocol: 5)"/>
   <arg name="k_max_m" default="6.0" doc="the top of the K range (m): K_max of the linear w_ALC rule"/>
   <arg name="candidate_k_error" default="uniform" doc="what the task's K means: uniform (the error is uniform in the disk) or gaussian (K is a covariance's 95% radius, as a SLAM reports it)"/>
+  <arg name="candidate_anchored" default="false" doc="whether the task's prior is exact where the robot starts, its error growing along the route that made it (a SLAM's own map, anchored at the robot's pose): true or false (the whole map drifted alike)"/>
 
   <!-- The robot stack. -->
   <arg name="pose_source" default="tf" doc="where poses come from: tf (map_frame -> base_frame) or topic (PoseStamped on pose_topic)"/>
@@ -61,6 +63,7 @@
     <param name="warmup_decisions" value="$(arg warmup_decisions)" type="int"/>
     <param name="k_max_m" value="$(arg k_max_m)" type="double"/>
     <param name="candidate_k_error" value="$(arg candidate_k_error)"/>
+    <param name="candidate_anchored" value="$(arg candidate_anchored)" type="bool"/>
     <param name="pose_source" value="$(arg pose_source)"/>
     <param name="map_frame" value="$(arg map_frame)"/>
     <param name="base_frame" value="$(arg base_frame)"/>
