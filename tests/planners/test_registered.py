@@ -261,7 +261,7 @@ def test_near_the_prediction_the_belief_search_takes_over_around_the_tracked_pvp
     planner, choice = planned(corridor_decision(5, (68, 50)))
     assert choice.reason == "belief"
     (shown,) = choice.registrations
-    assert math.dist(shown.centre_xy, xy((68, 45))) <= 0.1 * math.sqrt(2) and shown.radius_m <= 2.0
+    assert math.dist(shown.centre_xy, xy((68, 45))) <= 0.1 * math.sqrt(2) and shown.radius_m <= 2.0 and shown.tracked
 
 
 def test_a_rigid_prior_is_not_tracked_and_a_closed_route_is_not_driven() -> None:

@@ -304,3 +304,13 @@ def test_the_tracked_prior_around_the_robot_is_drawn(episode):
     raster = canvas._raster(render.snapshot(sim, None, None, tracked=walls))
     assert (raster[walls[:, 0] - r0, walls[:, 1] - c0] == render.TRACKED).all()
     assert not (canvas._raster(render.snapshot(sim, None, None)) == render.TRACKED).all(axis=-1).any()
+    # After the hand-over, a disk the tracking placed is drawn without a registration: ring and plus.
+    from alcon.planners.registered import CandidateRegistration
+
+    x, y = scene.grid.cell_to_world((r + 10, c + 10))
+    views = render.registered_views((CandidateRegistration(None, False, (float(x), float(y)), 1.0, False, tracked=True),
+                                     CandidateRegistration(None, False, (0.0, 0.0), 2.0, False)))
+    assert len(views) == 1 and views[0].tracked and not len(views[0].cells)
+    image = np.asarray(canvas._map_image(render.snapshot(sim, None, None, registered=views)))
+    u, v = (int(round(p)) for p in canvas.world_px((x, y)))
+    assert (image[v - 1 : v + 2, u - 1 : u + 2] == render.TRACKED).all(axis=-1).any()

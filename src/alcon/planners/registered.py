@@ -188,6 +188,9 @@ class CandidateRegistration:
     """Its radius (m)."""
     dropped: bool
     """Whether the candidate was dropped as inconsistent with what the robot sees."""
+    tracked: bool = False
+    """Whether the disk's centre, unless ``used``, is the prediction as the robot's tracking on the
+    prior placed it (after the hand-over of :attr:`RegisteredConfig.track`)."""
 
 
 class RegisteredBeliefPlanner(BeliefPlanner):
@@ -464,7 +467,8 @@ class RegisteredBeliefPlanner(BeliefPlanner):
                 centre = reg.registered_xy()
                 radius = min(k, max(c.min_radius_m, reg.radius95_m + c.radius_margin_m))
                 grid = registered_prior(grid, frame, reg, c.registration.window_radius_m)
-            shown.append(CandidateRegistration(reg, good and not self._dropped[i], centre, radius, self._dropped[i]))
+            tracked = self._handed is not None
+            shown.append(CandidateRegistration(reg, good and not self._dropped[i], centre, radius, self._dropped[i], tracked))
             if not self._dropped[i]:
                 centres.append(centre)
                 radii.append(radius)

@@ -15,7 +15,8 @@ A frame shows, on the map frame (x right, y up):
   candidate's prior window where the registration lays its walls over the internal map (green;
   faint where the registration was not used) and the re-centred, narrowed belief disk with its
   registered PVP (green ring, plus), and while it drives the prior's route, the prior's walls
-  around the robot where its tracking lays them (purple), with a legend line of its own;
+  around the robot where its tracking lays them and, after it hands over to the belief search, the
+  disks its tracking placed (purple), with a legend line of its own;
 - a title: planner, decision index, path length and success.
 
 With ``overlay_prior`` (``alcon render --overlay-prior``, SPEC §4.1) the map layers are instead
@@ -136,7 +137,7 @@ CHANGE_LEGEND: tuple[tuple[str, tuple[int, int, int]], ...] = (
 
 REGISTERED_LEGEND: tuple[tuple[str, tuple[int, int, int]], ...] = (
     ("registered prior walls, disk and PVP (faint: not used)", REGISTERED),
-    ("tracked prior around the robot", TRACKED),
+    ("tracked prior around the robot, tracked disk and PVP", TRACKED),
 )
 """The legend line of a planner that registers its prior (``alcon+reg``, issue 25)."""
 
@@ -199,12 +200,17 @@ class RegisteredView:
     """The belief disk's radius (m)."""
     used: bool
     """Whether the registration re-centred the disk (else it is drawn faint)."""
+    tracked: bool = False
+    """Whether the disk is the tracked prediction's (drawn in TRACKED where the registration is not used)."""
 
 
 def registered_views(registrations: Sequence[CandidateRegistration]) -> tuple[RegisteredView, ...]:
-    """What a frame shows of a choice's registrations: those that found a pose."""
-    return tuple(RegisteredView(np.asarray(c.registration.window_cells, dtype=np.int64).reshape(-1, 2), c.centre_xy, c.radius_m, c.used)
-                 for c in registrations if c.registration is not None)
+    """What a frame shows of a choice's registrations: those that found a pose, and the disks the
+    robot's tracking placed."""
+    return tuple(RegisteredView(np.zeros((0, 2), np.int64) if c.registration is None
+                                else np.asarray(c.registration.window_cells, dtype=np.int64).reshape(-1, 2),
+                                c.centre_xy, c.radius_m, c.used, c.tracked)
+                 for c in registrations if c.registration is not None or c.tracked)
 
 
 def _frontier_cells(decision: Decision) -> NDArray[np.int64]:
@@ -424,14 +430,15 @@ class EpisodeCanvas:
             d.line([u - dot, v - dot, u + dot, v + dot], fill=PRIOR, width=line + 1)
             d.line([u - dot, v + dot, u + dot, v - dot], fill=PRIOR, width=line + 1)
         for view in state.registered:
-            if not view.used:
+            if not (view.used or view.tracked):
                 continue
+            colour = REGISTERED if view.used else TRACKED
             u, v = self.world_px(view.centre_xy)
             rad = self.metres_px(view.radius_m)
             if rad >= 1:
-                d.ellipse([u - rad, v - rad, u + rad, v + rad], outline=REGISTERED, width=line)
-            d.line([u - dot, v, u + dot, v], fill=REGISTERED, width=line + 1)
-            d.line([u, v - dot, u, v + dot], fill=REGISTERED, width=line + 1)
+                d.ellipse([u - rad, v - rad, u + rad, v + rad], outline=colour, width=line)
+            d.line([u - dot, v, u + dot, v], fill=colour, width=line + 1)
+            d.line([u, v - dot, u, v + dot], fill=colour, width=line + 1)
         if self.spec.change is not None:
             self._moved(d, self.spec.change, line)
         # True target boxes and PVPs.
