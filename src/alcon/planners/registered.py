@@ -26,7 +26,7 @@ of its own: it registers each candidate's prior window against the internal map
   off by default, go further: ``prior_routes`` lets every candidate's route cross the prior where
   the robot has not been (the prior is exact where the robot stands, SPEC §4.1), and
   ``follow_routes`` drives along the route while the robot is far from every disk. On 40 LD-ALC
-  episodes (seed 4242) neither helped (README).
+  episodes (seed 4242) neither helped: 0.189 and 0.188 SPL against 0.194 without them.
 
 On an **anchored** prior (:attr:`~alcon.sim.prior.Prior.anchored`: a mapped one, exact where the
 robot starts and bent farther back, SPEC §4.1) the search is preceded by a drive along the prior's

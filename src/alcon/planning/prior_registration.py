@@ -26,6 +26,10 @@ correlative scan matching"; the branch-and-bound of Hess et al. 2016, Cartograph
   the share within ``fit_tolerance_m`` of an internal occupied cell; a prior whose walls stand in
   the robot's free space (a changed world, a corrupted map) scores low.
 
+:attr:`Registration.transform` is the registration as a :class:`RigidTransform` of the whole prior,
+and :func:`warp_prior` places the prior by one around a point (:func:`registered_prior` around the
+registered PVP; :mod:`~alcon.planning.prior_tracking` around the robot).
+
 Pure grids in: the internal and prior cells on one :class:`~alcon.world.grid.GridFrame` (the prior
 is in the internal map's frame, SPEC §7); no simulator object is read.
 """
