@@ -13,8 +13,9 @@ from alcon.errors import AlconError
 from alcon.eval.runner import RunConfig, episode_scene, episode_spec, run_episode, scene_for
 from alcon.planners.registry import PLANNER_NAMES
 from alcon.planning.decision import Decision
-from alcon.sim.episodes import EpisodeConfig
+from alcon.sim.episodes import EpisodeConfig, EpisodeSpec
 from alcon.sim.prior import Prior
+from alcon.sim.scene import Scene
 from alcon.sim.simulation import Simulation
 from alcon.viz import render
 from alcon.world.change import ChangeConfig
@@ -27,6 +28,14 @@ HOME = "procedural:0"
 def episode():
     config = RunConfig((HOME,), 0)
     return config, episode_spec(config, 0)
+
+
+def scanned(config: RunConfig, spec: EpisodeSpec) -> tuple[Scene, Simulation]:
+    """The episode's scene and its simulation after the start scan."""
+    scene = scene_for(spec.workspace, config.furnish_seed, config.robot)
+    sim = Simulation(scene, spec, config.episode, np.random.default_rng(0))
+    sim.scan()
+    return scene, sim
 
 
 def test_gif_has_one_frame_per_decision_plus_the_end(episode, tmp_path):
@@ -84,9 +93,7 @@ def test_cell_to_pixel_puts_the_robot_where_it_is(episode):
 
 def test_score_overlay_is_cropped_and_drawn(episode):
     config, spec = episode
-    scene = scene_for(spec.workspace, config.furnish_seed, config.robot)
-    sim = Simulation(scene, spec, config.episode, np.random.default_rng(0))
-    sim.scan()
+    scene, sim = scanned(config, spec)
     decision = Decision(sim.observation(), scene.robot)
     score = np.zeros(scene.grid.shape, np.uint8)
     score[sim.cell] = 200  # the robot's cell is inside the known window
@@ -260,9 +267,7 @@ def test_a_registered_prior_is_drawn_over_the_internal_map(episode):
     from alcon.planning.prior_registration import Registration
 
     config, spec = episode
-    scene = scene_for(spec.workspace, config.furnish_seed, config.robot)
-    sim = Simulation(scene, spec, config.episode, np.random.default_rng(0))
-    sim.scan()
+    scene, sim = scanned(config, spec)
     r, c = sim.cell
     walls = np.array([[r + 5, c + k] for k in range(-3, 4)])
     faint = np.array([[r - 5, c + k] for k in range(-3, 4)])
@@ -294,9 +299,7 @@ def test_the_tracked_prior_around_the_robot_is_drawn(episode):
     """The window of a route choice's tracking registration (``Choice.tracking``) reaches the
     frame in TRACKED; a frame without one shows none."""
     config, spec = episode
-    scene = scene_for(spec.workspace, config.furnish_seed, config.robot)
-    sim = Simulation(scene, spec, config.episode, np.random.default_rng(0))
-    sim.scan()
+    scene, sim = scanned(config, spec)
     r, c = sim.cell
     walls = np.array([[r + 4, c + k] for k in range(-2, 3)])
     canvas = render.EpisodeCanvas(scene, spec, sim.prior, "alcon+reg", registered=True)
