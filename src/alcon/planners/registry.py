@@ -91,7 +91,7 @@ def _nf(*, robot: RobotModel, episode: EpisodeConfig, furnish_seed: int | None, 
 
 def _oracle(*, robot: RobotModel, episode: EpisodeConfig, furnish_seed: int | None, truth: EpisodeSpec | None) -> Planner:
     assert truth is not None  # make_planner refuses a planner that needs the truth without it
-    return Oracle(truth, None if truth.change is None else changed_truth(truth, episode, furnish_seed, robot)[2])
+    return Oracle(truth, _changed_goal_cells(truth, episode, furnish_seed, robot))
 
 
 def _true_graph_bytes(entry: tuple[Grid, GridGraph]) -> int:
@@ -145,6 +145,13 @@ def changed_truth(truth: EpisodeSpec, episode: EpisodeConfig, furnish_seed: int 
     return CHANGED_TRUTHS.get_or_make(key, make)
 
 
+def _changed_goal_cells(
+    truth: EpisodeSpec, episode: EpisodeConfig, furnish_seed: int | None, robot: RobotModel
+) -> NDArray[np.int64] | None:
+    """The oracles' goal cells in a changed world (:func:`changed_truth`); None in the prior's world (the PVPs)."""
+    return None if truth.change is None else changed_truth(truth, episode, furnish_seed, robot)[2]
+
+
 def _oracle_map(*, robot: RobotModel, episode: EpisodeConfig, furnish_seed: int | None, truth: EpisodeSpec | None) -> Planner:
     assert truth is not None  # make_planner refuses a planner that needs the truth without it
     config = OracleMapConfig(limit_m=episode.goal_reach_m)
@@ -157,8 +164,8 @@ def _oracle_map(*, robot: RobotModel, episode: EpisodeConfig, furnish_seed: int 
 def _oracle_undrifted(*, robot: RobotModel, episode: EpisodeConfig, furnish_seed: int | None, truth: EpisodeSpec | None) -> Planner:
     assert truth is not None
     world_then, _ = true_graph(truth.workspace, furnish_seed, robot)  # the world the prior was made in (SPEC §4.2)
-    goals = None if truth.change is None else changed_truth(truth, episode, furnish_seed, robot)[2]
-    return OracleUndrifted(truth, world_then, robot.radius_m, OracleMapConfig(limit_m=episode.goal_reach_m), goals)
+    return OracleUndrifted(truth, world_then, robot.radius_m, OracleMapConfig(limit_m=episode.goal_reach_m),
+                           _changed_goal_cells(truth, episode, furnish_seed, robot))
 
 
 def _tfp(*, robot: RobotModel, episode: EpisodeConfig, furnish_seed: int | None, truth: EpisodeSpec | None) -> Planner:
